@@ -1,0 +1,35 @@
+"""Entry point of the ``etsim`` command: builds the parser from each command module and dispatches."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from etsim.cli import demo_cmd, render_cmd, scene_cmd
+from etsim.errors import EtsimError
+
+_COMMANDS = (render_cmd, scene_cmd, demo_cmd)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The full argument parser (each command module adds its own subcommand)."""
+    parser = argparse.ArgumentParser(prog="etsim", description=__doc__.splitlines()[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+    for module in _COMMANDS:
+        module.add_parser(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the command line; an etsim error prints one clear message and exits with status 2."""
+    args = build_parser().parse_args(argv)
+    try:
+        args.run(args)
+    except EtsimError as err:
+        print(f"etsim: error: {err}", file=sys.stderr)
+        return 2
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

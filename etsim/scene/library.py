@@ -1,0 +1,65 @@
+"""Find a scene by what a user types: a bundled name, a YAML spec, or their own MJCF file."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from etsim.config import load_yaml_model
+from etsim.errors import ConfigError
+from etsim.resources import data_dir
+from etsim.scene.spec import LookAtTrajectorySpec, SceneSpec
+
+DEFAULT_SCENE = "office"
+
+
+def bundled_scenes() -> list[str]:
+    """Names of the scenes shipped in ``scenes/``."""
+    return sorted(p.stem for p in data_dir("scenes").glob("*.yaml"))
+
+
+def load_scene_file(path: str | Path) -> SceneSpec:
+    """Load a scene YAML; an ``mjcf`` path in it is taken relative to the YAML's folder."""
+    path = Path(path)
+    spec = load_yaml_model(SceneSpec, path)
+    if spec.mjcf is not None and not Path(spec.mjcf).is_absolute():
+        spec = spec.model_copy(update={"mjcf": str((path.parent / spec.mjcf).resolve())})
+    return spec
+
+
+def scene_from_mjcf(path: str | Path) -> SceneSpec:
+    """A scene around a user's MJCF model: default lights, the rig orbiting the model's centre."""
+    path = Path(path).resolve()
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such MJCF file")
+    try:
+        model = mujoco.MjModel.from_xml_path(str(path))
+    except Exception as err:
+        raise ConfigError(f"{path}: MuJoCo could not load this MJCF: {err}") from err
+    center, extent = np.asarray(model.stat.center), float(model.stat.extent)
+    radius = max(1.2, 1.5 * extent)
+    angles = np.linspace(0, 2 * np.pi, 6, endpoint=False)
+    positions = [(center + [radius * np.cos(a), radius * np.sin(a), 0.4 * radius]).tolist() for a in angles]
+    targets = [
+        (center + [0.1 * extent * np.cos(2 * a), 0.1 * extent * np.sin(2 * a), 0.0]).tolist() for a in angles
+    ]
+    trajectory = LookAtTrajectorySpec(kind="lookat", positions=positions, targets=targets)
+    return SceneSpec(name=path.stem, kind="custom", mjcf=str(path), trajectory=trajectory)
+
+
+def resolve_scene(ref: str | Path) -> SceneSpec:
+    """The scene ``ref`` names: a ``.yaml`` spec, an ``.xml`` MJCF file, or a bundled scene's name."""
+    path = Path(ref)
+    if path.suffix in (".yaml", ".yml"):
+        return load_scene_file(path)
+    if path.suffix == ".xml":
+        return scene_from_mjcf(path)
+    bundled = data_dir("scenes") / f"{ref}.yaml"
+    if bundled.is_file():
+        return load_scene_file(bundled)
+    raise ConfigError(
+        f"scene {str(ref)!r}: not a .yaml or .xml file and not a bundled scene "
+        f"(bundled: {', '.join(bundled_scenes()) or 'none'})"
+    )

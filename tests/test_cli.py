@@ -1,0 +1,103 @@
+"""The ``etsim`` command end to end, as a user runs it: generate, render, preview, bad input."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import cv2
+import h5py
+import hdf5plugin  # noqa: F401
+import numpy as np
+import yaml
+
+from etsim.cli.main import main
+
+MJCF = """<mujoco>
+  <worldbody>
+    <geom type="plane" size="3 3 0.1" rgba="0.6 0.5 0.4 1"/>
+    <body pos="0 0 0.3"><geom type="box" size="0.2 0.3 0.3" rgba="0.2 0.6 0.3 1"/></body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_generate_render_preview(tmp_path, capsys):
+    spec_path = tmp_path / "scene.yaml"
+    assert main(["scene", "generate", "--seed", "5", "--kind", "objects", "--out", str(spec_path)]) == 0
+    data = yaml.safe_load(spec_path.read_text())
+    data["camera"].update(width=80, height=60)
+    spec_path.write_text(yaml.safe_dump(data))
+    out = tmp_path / "run"
+    assert (
+        main(
+            [
+                "render",
+                str(spec_path),
+                "--seconds",
+                "0.01",
+                "--rate",
+                "400",
+                "--segmentation",
+                "--out",
+                str(out),
+            ]
+        )
+        == 0
+    )
+    assert f"wrote {out / 'frames.h5'}" in capsys.readouterr().out
+    with h5py.File(out / "frames.h5") as f:
+        assert f["gray"].shape == (5, 60, 80)
+        assert f["body_id"].shape == (5, 60, 80) and (f["body_id"][:] >= 0).any()
+    png = tmp_path / "sheet.png"
+    assert main(["scene", "preview", str(spec_path), "--times", "2", "--out", str(png)]) == 0
+    assert cv2.imread(str(png)).shape == (2 * 60, 3 * 80, 3)
+
+
+def test_user_mjcf_gets_a_rig_and_lights(tmp_path):
+    xml = tmp_path / "robot.xml"
+    xml.write_text(MJCF)
+    out = tmp_path / "run"
+    assert main(["render", str(xml), "--seconds", "0.004", "--rate", "500", "--out", str(out)]) == 0
+    with h5py.File(out / "frames.h5") as f:
+        depth = f["depth"][0]
+        assert f["gray"][0].std() > 0.01
+        assert np.isfinite(depth).all() and depth.min() < 10
+
+
+def test_bad_input_exits_2_with_a_named_error(tmp_path):
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("name: x\ntrajectory: {kind: lookat, positions: [[0,0,1]], targets: [[1,0,1]]}\n")
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "etsim.cli.main",
+            "render",
+            str(bad),
+            "--seconds",
+            "1",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2
+    assert "bad.yaml: trajectory.lookat.positions" in run.stderr and "Traceback" not in run.stderr
+    run = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "etsim.cli.main",
+            "render",
+            "office",
+            "--seconds",
+            "-1",
+            "--out",
+            str(tmp_path),
+        ],
+        capture_output=True,
+        text=True,
+    )
+    assert run.returncode == 2 and "seconds: must be positive" in run.stderr
