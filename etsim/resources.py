@@ -1,15 +1,18 @@
-"""Where the bundled scenes and configs live: the checkout's top-level folders, or the installed copies."""
+"""Where the bundled scenes live: the checkout's top-level ``scenes/``, or the copy installed with a wheel."""
 
 from __future__ import annotations
 
-import importlib.resources
+import importlib.util
 from pathlib import Path
 from typing import Literal
 
 
-def data_dir(name: Literal["scenes", "configs"]) -> Path:
-    """The folder of bundled ``scenes`` or ``configs`` (a checkout's own folder first)."""
+def data_dir(name: Literal["scenes"]) -> Path:
+    """The folder of bundled ``scenes`` (a checkout's own folder first, else the copy in the wheel)."""
     checkout = Path(__file__).resolve().parents[1] / name
     if checkout.is_dir():
         return checkout
-    return Path(str(importlib.resources.files(f"etsim.bundled_{name}")))
+    installed = importlib.util.find_spec(f"etsim.bundled_{name}")  # a namespace package: data only
+    if installed is None or not installed.submodule_search_locations:
+        raise FileNotFoundError(f"no bundled {name}: not in {checkout}, no etsim.bundled_{name} installed")
+    return Path(next(iter(installed.submodule_search_locations)))

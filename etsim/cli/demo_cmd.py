@@ -15,7 +15,7 @@ from etsim.scene.library import DEFAULT_SCENE
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``demo`` subcommand."""
     p = sub.add_parser("demo", help=f"render the default scene ({DEFAULT_SCENE}) and a contact sheet of it")
-    p.add_argument("--seconds", type=float, default=1.0)
+    p.add_argument("--seconds", type=float, default=0.25, help="sim seconds at 1 kHz (~0.43 MB/frame)")
     p.add_argument("--out", type=Path, default=Path("out/demo"))
     p.set_defaults(run=run)
 

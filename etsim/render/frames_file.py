@@ -119,7 +119,7 @@ def write_frames(stream: FrameStream, job: FramesJob, out_path: Path, *, flush_e
         start = f["t"].shape[0]
         state = np.asarray(f.attrs["resume_state"])
         stream.sim.restore(state, float(times[start - 1]), _STATE_SPEC)
-    try:
+    with f:
         batch: list[Frame] = []
         for k in tqdm(
             range(start, len(times)),
@@ -136,10 +136,6 @@ def write_frames(stream: FrameStream, job: FramesJob, out_path: Path, *, flush_e
                 f.flush()
                 batch = []
         del f.attrs["resume_state"]
-    except BaseException:
-        f.close()
-        raise
-    f.close()
     os.replace(partial, out_path)
     return out_path
 

@@ -37,6 +37,16 @@ class OffscreenRenderer:
         self._rgb = np.empty((height, width, 3), np.uint8)
         self._depth = np.empty((height, width), np.float32)
         self._seg = np.empty((height, width, 3), np.uint8)
+        self._depth_coef = self._reverse_z_coefficients()
+
+    def _reverse_z_coefficients(self) -> tuple[float, float]:
+        """``(c, d)`` with metric depth = d / (zbuf + c): glFrustum's mapping inverted, in reverse Z."""
+        extent = self.model.stat.extent
+        near = np.float32(self.model.vis.map.znear * extent)
+        far = np.float32(self.model.vis.map.zfar * extent)
+        c = -(far + near) / (far - near)  # float32, as glFrustum computes it
+        d = -(np.float32(2) * far * near) / (far - near)
+        return float(np.float32(-0.5) * c - np.float32(0.5)), float(np.float32(-0.5) * d)
 
     def _update(self, data: mujoco.MjData, camera_id: int) -> None:
         self._gl.make_current()
@@ -53,15 +63,9 @@ class OffscreenRenderer:
         return self._rgb[::-1].copy(), self._metric_depth(self._depth[::-1])
 
     def _metric_depth(self, zbuf: np.ndarray) -> np.ndarray:
-        """Planar depth in metres from the reverse-Z buffer (the inverse of glFrustum's mapping)."""
-        extent = self.model.stat.extent
-        near = np.float32(self.model.vis.map.znear * extent)
-        far = np.float32(self.model.vis.map.zfar * extent)
-        c = -(far + near) / (far - near)
-        d = -(np.float32(2) * far * near) / (far - near)
-        c_rev = np.float32(-0.5) * c - np.float32(0.5)
-        d_rev = np.float32(-0.5) * d
-        return (float(d_rev) / (zbuf.astype(np.float64) + float(c_rev))).astype(np.float32)
+        """Planar depth in metres (float32) from the reverse-Z buffer, converted in float64."""
+        c, d = self._depth_coef
+        return (d / (zbuf.astype(np.float64) + c)).astype(np.float32)
 
     def render_segmentation(self, data: mujoco.MjData, camera_id: int) -> np.ndarray:
         """Return the geom id (H, W) int32 seen at each pixel, -1 where none (a second render pass)."""

@@ -1,0 +1,12 @@
+"""The wheel's package list covers every package in the source tree."""
+
+import tomllib
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def test_every_package_is_listed():
+    listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
+    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "etsim").rglob("__init__.py")}
+    assert found | {"etsim.bundled_scenes"} == listed
