@@ -11,15 +11,17 @@ Prints a JSON record (with the machine) and a short table. Target on the 2-core 
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("MUJOCO_GL", "egl")  # for the mujoco.Renderer baseline: before mujoco is imported
+
 import argparse
 import json
-import os
 import platform
 import time
 
 import mujoco
 
-import etsim  # noqa: F401  (selects EGL before mujoco is imported)
 from etsim.render.frame import linear_gray
 from etsim.render.stream import FrameStream
 from etsim.scene import build_scene

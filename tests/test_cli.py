@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 import subprocess
 import sys
 
@@ -101,3 +102,19 @@ def test_bad_input_exits_2_with_a_named_error(tmp_path):
         text=True,
     )
     assert run.returncode == 2 and "seconds: must be positive" in run.stderr
+
+
+def test_renders_headless_when_mujoco_was_imported_first():
+    """``import mujoco`` before etsim, with no MUJOCO_GL, must still render through EGL, not GLFW."""
+    code = (
+        "import mujoco, etsim\n"
+        "from etsim.render import FrameStream\n"
+        "from etsim.scene import build_scene\n"
+        "from etsim.scene.library import resolve_scene\n"
+        "with FrameStream(build_scene(resolve_scene('tabletop'))) as s:\n"
+        "    print(s.render_at(0.0).left.gray.std() > 0)\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert run.returncode == 0, run.stderr[-2000:]
+    assert run.stdout.strip() == "True"

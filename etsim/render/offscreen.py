@@ -2,15 +2,35 @@
 
 ``mujoco.Renderer`` renders twice to get RGB and depth; here ``mjr_render`` runs once and
 ``mjr_readPixels`` reads both buffers, converted to metres as ``mujoco.Renderer`` does (reverse Z).
-Create it inside the process that renders (GL contexts are not fork-safe); ``import etsim`` picks EGL.
+Create it inside the process that renders (GL contexts are not fork-safe).
 """
 
 from __future__ import annotations
+
+import os
 
 import mujoco
 import numpy as np
 
 from etsim.errors import EtsimError
+
+
+def gl_context(width: int, height: int):
+    """A headless GL context of the backend ``MUJOCO_GL`` names (default ``egl``).
+
+    Chosen here rather than through ``mujoco.GLContext``, which MuJoCo fixes at its first import: a
+    program that imported mujoco before etsim would otherwise get GLFW, which needs a display.
+    """
+    backend = os.environ.get("MUJOCO_GL", "egl").lower()
+    if backend == "egl":
+        from mujoco.egl import GLContext
+    elif backend == "osmesa":
+        from mujoco.osmesa import GLContext
+    elif backend == "glfw":
+        from mujoco.glfw import GLContext
+    else:
+        raise EtsimError(f"MUJOCO_GL={backend!r}: etsim renders with egl (default), osmesa or glfw")
+    return GLContext(width, height)
 
 
 class OffscreenRenderer:
@@ -24,7 +44,7 @@ class OffscreenRenderer:
                 'raise <visual><global offwidth=".." offheight=".."/> in the MJCF'
             )
         self.model, self.width, self.height = model, width, height
-        self._gl = mujoco.GLContext(width, height)
+        self._gl = gl_context(width, height)
         self._gl.make_current()
         self._ctx = mujoco.MjrContext(model, mujoco.mjtFontScale.mjFONTSCALE_150)
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN, self._ctx)
