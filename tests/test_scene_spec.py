@@ -72,3 +72,15 @@ def test_bundled_scene_builds(name):
     assert scene.model.ngeom == len(scene.spec.objects)
     assert scene.model.vis.headlight.active == 0
     assert scene.model.nlight >= 1
+
+
+def test_randomize_keeps_layout_and_changes_looks():
+    from etsim.scene.randomize import randomize
+
+    base = resolve_scene("objects")
+    a, b = randomize(base, 4), randomize(base, 4)
+    assert a == b and a != randomize(base, 5) and a.seed == 4
+    assert [o.pos for o in a.objects] == [o.pos for o in base.objects]
+    assert [o.shape for o in a.objects] == [o.shape for o in base.objects]
+    assert all(a.textures[k].seed != base.textures[k].seed for k in base.textures)
+    assert a.lighting.lights[0].dir != base.lighting.lights[0].dir
