@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
+
+# Tests that use mujoco.Renderer directly need a headless backend before mujoco is first imported.
+os.environ.setdefault("MUJOCO_GL", "egl")
+
 import numpy as np
 import pytest
 
-import etsim  # noqa: F401  (selects the headless GL backend before mujoco is imported)
 from etsim.geometry import matrix_to_quat_wxyz
 from etsim.scene.spec import SceneSpec
 

@@ -20,7 +20,6 @@ import mujoco
 import numpy as np
 from tqdm import tqdm
 
-from etsim.errors import EtsimError
 from etsim.render.frame import Frame
 from etsim.render.stream import FrameStream, tick_times
 
@@ -138,13 +137,3 @@ def write_frames(stream: FrameStream, job: FramesJob, out_path: Path, *, flush_e
         del f.attrs["resume_state"]
     os.replace(partial, out_path)
     return out_path
-
-
-def read_frames(path: str | os.PathLike) -> h5py.File:
-    """Open a frames file for reading, checking that it has the datasets this module writes."""
-    f = h5py.File(path, "r")
-    missing = [k for k in ("gray", "depth", "t", "K", "T_wc") if k not in f]
-    if missing:
-        f.close()
-        raise EtsimError(f"{path}: not an etsim frames file (missing {', '.join(missing)})")
-    return f

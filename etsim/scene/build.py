@@ -140,8 +140,8 @@ def _add_materials(mj: mujoco.MjSpec, scene: SceneSpec) -> None:
         )
 
 
-def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> MovingBody | None:
-    """Add one object as its own body (static, mocap or free); return its driver if it moves on a path."""
+def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> Trajectory | None:
+    """Add one object as its own body (static, mocap or free); return its trajectory if it moves on a path."""
     mesh = make_mesh(obj.shape, np.random.default_rng(obj.seed), obj.size)
     mat = scene.materials[obj.material]
     arrays = mujoco_mesh_arrays(mesh, mat.texture_size_m, smooth=obj.shape in SMOOTH_SHAPES)
@@ -174,7 +174,7 @@ def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> MovingB
         max_speed=motion.max_speed,
         max_accel=motion.max_accel,
     )
-    return MovingBody(obj.name, -1, traj)
+    return traj
 
 
 def _add_lights(mj: mujoco.MjSpec, scene: SceneSpec) -> None:
@@ -240,7 +240,7 @@ def build_scene(scene: SceneSpec) -> BuiltScene:
     mj.option.gravity = scene.physics.gravity
     _add_materials(mj, scene)
     _add_lights(mj, scene)
-    moving = [mb for obj in scene.objects if (mb := _add_object(mj, scene, obj)) is not None]
+    paths = {obj.name: traj for obj in scene.objects if (traj := _add_object(mj, scene, obj)) is not None}
     _add_rig(mj, scene)
     try:
         model = mj.compile()
@@ -250,7 +250,7 @@ def build_scene(scene: SceneSpec) -> BuiltScene:
     model.vis.map.znear = NEAR_M / extent
     model.vis.map.zfar = FAR_M / extent
     moving_bodies = tuple(
-        MovingBody(mb.name, int(model.body(mb.name).mocapid[0]), mb.trajectory) for mb in moving
+        MovingBody(name, int(model.body(name).mocapid[0]), traj) for name, traj in paths.items()
     )
     cam_ids = tuple(
         model.camera(CAMERA_NAMES[i]).id for i in range(2 if scene.camera.mode == "stereo" else 1)

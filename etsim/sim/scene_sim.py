@@ -78,10 +78,6 @@ class SceneSim:
         R_wc_mj = self.data.cam_xmat[cam].reshape(3, 3)
         return make_pose(R_wc_mj @ MJ_TO_CV, self.data.cam_xpos[cam].copy())
 
-    def body_pose(self, body_id: int) -> np.ndarray:
-        """``T_wb`` (4, 4) of body ``body_id`` as last computed."""
-        return make_pose(self.data.xmat[body_id].reshape(3, 3), self.data.xpos[body_id].copy())
-
     def state(self, spec: mujoco.mjtState = mujoco.mjtState.mjSTATE_INTEGRATION) -> np.ndarray:
         """The MuJoCo state vector (for resuming a long job after a kill)."""
         out = np.empty(mujoco.mj_stateSize(self.model, spec))
