@@ -1,4 +1,4 @@
-"""Where the bundled scenes live: the checkout's top-level ``scenes/``, or the copy installed with a wheel."""
+"""Where bundled data lives: the checkout's ``scenes/`` and ``configs/``, or their copies in a wheel."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ from pathlib import Path
 from typing import Literal
 
 
-def data_dir(name: Literal["scenes"]) -> Path:
-    """The folder of bundled ``scenes`` (a checkout's own folder first, else the copy in the wheel)."""
+def data_dir(name: Literal["scenes", "configs"]) -> Path:
+    """The folder of bundled ``scenes`` or ``configs`` (a checkout's own folder first, else the wheel's)."""
     checkout = Path(__file__).resolve().parents[1] / name
     if checkout.is_dir():
         return checkout

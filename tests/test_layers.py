@@ -13,6 +13,7 @@ LAYERS = [
     {"scene"},
     {"sim"},
     {"render"},
+    {"events"},
     {"viz"},
     {"cli"},
 ]

@@ -9,4 +9,4 @@ ROOT = Path(__file__).resolve().parents[1]
 def test_every_package_is_listed():
     listed = set(tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"])
     found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "etsim").rglob("__init__.py")}
-    assert found | {"etsim.bundled_scenes"} == listed
+    assert found | {"etsim.bundled_scenes", "etsim.bundled_configs"} == listed

@@ -1,0 +1,421 @@
+"""The DVS pixel array as a streaming torch model: linear intensity frames in, timestamped events out.
+
+Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
+
+1. lin-log: ``L = ln(255 I)`` above the knee (20 DN), linear below it, continuous at the knee;
+2. photoreceptor low-pass ``dlp/dt = (L - lp) / tau``, ``tau = 1 / (2 pi f_c inten01)``, bright pixels
+   faster (v2e ``low_pass_filter``), on ``L`` interpolated linearly in time between frames, with
+   enough substeps that each has ``h / tau <= max_filter_eps`` (v2e warns above 0.3);
+3. the comparator sees ``d = lp - ref`` plus a leak that lowers ``ref`` at a frozen log-normal rate;
+   between the nodes of the low-pass, ``d`` is linear in time, so each crossing of ``+C_on`` / ``-C_off``
+   gets its own timestamp by linear interpolation (no timestamps shared across the array);
+4. after an event the pixel is blind for the refractory period and its reference then resets to the
+   signal (``d = 0``), as a real pixel does (wengflow/rpg_esim); with no dead time this is ESIM's
+   ``ref += C``;
+5. shot noise (Poisson, v2e's intensity dependence and threshold scaling) and hot pixels fire through
+   the same refractory logic and reset the reference.
+
+Everything is vectorised over pixels; only the few pixels that can fire in a frame (a cheap bound on
+their signal range) go through the per-event path.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import torch
+
+from etsim.errors import EtsimError
+from etsim.events.config import EventConfig
+from etsim.events.noise import NoiseSampler, draw_pixel_params, shot_noise_factor
+from etsim.events.types import EVENT_DTYPE
+
+#: Full scale of v2e's 8-bit intensity axis, on which its lin-log knee and ``inten01`` are defined.
+FULL_SCALE_DN = 255.0
+#: A crossing this close past a frame's end (in fractions of the frame) still belongs to the frame.
+CROSSING_TOLERANCE = 1e-6
+
+
+def linlog(intensity: torch.Tensor, knee_dn: float) -> torch.Tensor:
+    """v2e's lin-log (``lin_log``): ``ln(x)`` above the knee, the line through 0 and the knee below it."""
+    x = intensity * FULL_SCALE_DN
+    return torch.where(x > knee_dn, torch.log(torch.clamp(x, min=knee_dn)), x * (math.log(knee_dn) / knee_dn))
+
+
+def intensity01(intensity: torch.Tensor, knee_dn: float) -> torch.Tensor:
+    """v2e's ``rescale_intensity_frame``: ``(I_dn + knee) / (255 + knee)``, the low-pass bandwidth factor."""
+    return (intensity * FULL_SCALE_DN + knee_dn) / (FULL_SCALE_DN + knee_dn)
+
+
+class EventSimulator:
+    """A ``height`` x ``width`` DVS pixel array; :meth:`step` takes one frame and returns its events.
+
+    The first frame only sets the state (no events). Timestamps are integer microseconds of the
+    times passed to :meth:`step` (seconds). ``seed`` fixes every random draw, whatever the device.
+    """
+
+    def __init__(
+        self, height: int, width: int, config: EventConfig, *, seed: int, device: str | torch.device = "cpu"
+    ) -> None:
+        self.height, self.width = int(height), int(width)
+        self.seed = int(seed)
+        self.device = torch.device(device)
+        self._rng = np.random.default_rng(self.seed)
+        self.config = config.for_sequence(self._rng)
+        params = draw_pixel_params(self.config, self.height * self.width, self._rng)
+        self._noise = NoiseSampler(params, self.config.hot_pixel_rate_hz)
+        put = self._tensor
+        self._c_on, self._c_off = put(params.pos_thres), put(params.neg_thres)
+        self._leak = put(params.leak_slope)
+        self._diff = put(params.initial_diff)
+        self._lp = self._log_prev = None  # filtered and raw log intensity of the last frame
+        n = self.height * self.width
+        self._t_ready = torch.full((n,), -math.inf, dtype=torch.float64, device=self.device)
+        self._t_us: float | None = None
+
+    def _tensor(self, a: np.ndarray) -> torch.Tensor:
+        return torch.as_tensor(np.ascontiguousarray(a), device=self.device)
+
+    @property
+    def t(self) -> float | None:
+        """Time of the last frame in seconds (None before the first)."""
+        return None if self._t_us is None else self._t_us * 1e-6
+
+    # ------------------------------------------------------------------------------------------ step
+
+    def step(self, gray_linear: np.ndarray | torch.Tensor, t: float) -> np.ndarray:
+        """Feed the linear-intensity frame (H, W) at time ``t`` s; return the events since the last call."""
+        x = self._check(gray_linear, t)
+        t1_us = float(t) * 1e6
+        log1 = linlog(x, self.config.linlog_knee_dn)
+        if self._t_us is None:
+            self._lp, self._log_prev, self._t_us = log1, log1, t1_us
+            return np.zeros(0, EVENT_DTYPE)
+        t0_us, self._t_us = self._t_us, t1_us
+        dt = (t1_us - t0_us) * 1e-6
+        inten = intensity01(x, self.config.linlog_knee_dn)
+        if self.config.cutoff_hz > 0:
+            eps = inten * (dt * 2 * math.pi * self.config.cutoff_hz)
+            substeps = torch.clamp(torch.ceil(eps / self.config.max_filter_eps), min=1.0)
+            eps = eps / substeps
+            lp_end = lowpass_after(substeps, substeps, self._lp, self._log_prev, log1, eps)
+        else:
+            substeps, eps, lp_end = None, None, log1
+        leak = self._leak * dt
+        d_end = self._diff + (lp_end - self._lp) + leak
+        active = self._may_fire(log1, leak, t0_us)
+        index, t_ev, on = self._fire(active, log1, eps, substeps, leak, d_end, t0_us, t1_us)
+        self._lp, self._log_prev, self._diff = lp_end, log1, d_end
+        if not self._noise.silent:
+            noise = self._noise_events(inten, t0_us, t1_us)
+            index, t_ev, on = (torch.cat([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
+        return self._pack(index, t_ev, on)
+
+    def _check(self, gray: np.ndarray | torch.Tensor, t: float) -> torch.Tensor:
+        """The frame as a flat float32 tensor on the device, after checking shape, values and time."""
+        x = torch.as_tensor(gray)
+        if tuple(x.shape) != (self.height, self.width):
+            raise EtsimError(
+                f"frame has shape {tuple(x.shape)}; the sensor is (height, width) = {self.height, self.width}"
+            )
+        if not math.isfinite(t):
+            raise EtsimError(f"frame time must be finite, got {t}")
+        if self._t_us is not None and not float(t) * 1e6 > self._t_us:
+            raise EtsimError(f"frame times must increase: got t = {t} s after t = {self._t_us * 1e-6} s")
+        x = x.to(device=self.device, dtype=torch.float32).reshape(-1)
+        lo, hi = (float(v) for v in torch.aminmax(x))
+        if not (lo >= 0.0 and math.isfinite(hi)):
+            raise EtsimError(
+                f"frame at t = {t} s: intensities must be finite and >= 0 (linear), got min {lo}, max {hi}"
+            )
+        return x
+
+    def _may_fire(self, log1: torch.Tensor, leak: torch.Tensor, t0_us: float) -> torch.Tensor:
+        """Indices of pixels that can cross a threshold this frame or owe a reset (a cheap superset).
+
+        The filtered signal stays inside the hull of its start value and the input's two ends.
+        """
+        hi = torch.maximum(self._log_prev, log1)
+        lo = torch.minimum(self._log_prev, log1)
+        up = self._diff + torch.relu(hi - self._lp) + leak
+        down = self._diff - torch.relu(self._lp - lo)
+        margin = 1.0 - 1e-4
+        mask = (up >= self._c_on * margin) | (down <= -self._c_off * margin) | (self._t_ready > t0_us)
+        return torch.nonzero(mask).squeeze(1)
+
+    def _fire(
+        self,
+        active: torch.Tensor,
+        log1: torch.Tensor,
+        eps: torch.Tensor | None,
+        substeps: torch.Tensor | None,
+        leak: torch.Tensor,
+        d_end: torch.Tensor,
+        t0_us: float,
+        t1_us: float,
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Crossings and dead time of the ``active`` pixels, substep by substep; writes back their state.
+
+        Each pixel has its own substep count (bright pixels filter faster). Only pixels whose free path
+        (no events) crosses a threshold at a node, or that owe a reset, walk their substeps.
+        """
+        dev = self.device
+        out = [(active[:0], torch.zeros(0, dtype=torch.float64, device=dev), active[:0].bool())]
+        if not active.numel():
+            return out[0]
+        lp0, d0 = self._lp[active], self._diff[active]
+        free_end = d_end[active]
+        c_on, c_off = self._c_on[active], self._c_off[active]
+        reach_hi, reach_lo = torch.maximum(d0, free_end), torch.minimum(d0, free_end)
+        steps = torch.ones_like(lp0) if substeps is None else substeps[active]
+        n_max = int(steps.max())
+        if n_max > 1:  # a filtered path can peak between its ends: add its extremum
+            multi = torch.nonzero(steps > 1).squeeze(1)
+            a = active[multi]
+            peak = free_path_extremum(
+                d0[multi], lp0[multi], self._log_prev[a], log1[a], eps[a], steps[multi], leak[a]
+            )
+            reach_hi[multi] = torch.maximum(reach_hi[multi], peak)
+            reach_lo[multi] = torch.minimum(reach_lo[multi], peak)
+        margin = 1.0 - 1e-4
+        hit = (reach_hi >= c_on * margin) | (reach_lo <= -c_off * margin) | (self._t_ready[active] > t0_us)
+        walk = torch.nonzero(hit).squeeze(1)
+        if n_max > 1:  # sorted by substep count, the pixels still stepping at substep j are a prefix
+            walk = walk[torch.argsort(steps[walk], descending=True, stable=True)]
+        pixels = active[walk]
+        d, t_ready, c_on, c_off, steps = d0[walk], self._t_ready[pixels], c_on[walk], c_off[walk], steps[walk]
+        span = (t1_us - t0_us) / steps.double()
+        # walkers with more than j substeps, for each j
+        still = torch.searchsorted(-steps, -torch.arange(n_max, device=dev, dtype=steps.dtype))
+        rise = self._substep_rises(pixels, walk, steps, lp0, d0, free_end, log1, eps, leak, n_max)
+        for j, n in enumerate(still.tolist()):
+            d[:n], t_ready[:n], (row, t_ev, on) = crossings(
+                d[:n],
+                t_ready[:n],
+                rise[j, :n],
+                c_on[:n],
+                c_off[:n],
+                t0_us + j * span[:n],
+                span[:n],
+                self._t_ref,
+            )
+            out.append((pixels[row], t_ev, on))
+        d_end[pixels] = d
+        self._t_ready[pixels] = t_ready
+        return tuple(torch.cat(cols) for cols in zip(*out, strict=True))
+
+    def _substep_rises(
+        self,
+        pixels: torch.Tensor,
+        walk: torch.Tensor,
+        steps: torch.Tensor,
+        lp0: torch.Tensor,
+        d0: torch.Tensor,
+        free_end: torch.Tensor,
+        log1: torch.Tensor,
+        eps: torch.Tensor | None,
+        leak: torch.Tensor,
+        n_max: int,
+    ) -> torch.Tensor:
+        """(n_max, W) rise of ``d`` over each substep of the walking pixels; zero past a pixel's own count."""
+        rise = torch.zeros((n_max, len(walk)), dtype=lp0.dtype, device=self.device)
+        rise[0] = free_end[walk] - d0[walk]
+        multi = torch.nonzero(steps > 1).squeeze(1)
+        if multi.numel():
+            m, a = steps[multi], pixels[multi]
+            k = torch.minimum(torch.arange(n_max + 1, device=self.device, dtype=m.dtype)[:, None], m)
+            nodes = lowpass_after(k, m, lp0[walk[multi]], self._log_prev[a], log1[a], eps[a])
+            rise[:, multi] = torch.diff(nodes, dim=0) + torch.where(k[1:] > k[:-1], leak[a] / m, 0.0)
+        return rise
+
+    @property
+    def _t_ref(self) -> float:
+        return float(self.config.refractory_us)
+
+    def _noise_events(
+        self, inten: torch.Tensor, t0_us: float, t1_us: float
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Shot-noise and hot-pixel events of this frame that pass thinning and the dead time; they reset."""
+        cand = self._noise.draw(self._rng, t0_us, t1_us)
+        keep = ~cand.shot | (cand.accept < shot_noise_factor(inten[self._tensor(cand.index)].cpu().numpy()))
+        order = np.lexsort((cand.t_us, cand.index))
+        order = order[keep[order]]
+        pixel, t_ev = cand.index[order], cand.t_us[order]
+        ready = self._t_ready[self._tensor(pixel)].cpu().numpy()
+        fired = fire_in_turn(pixel, t_ev, ready, self._t_ref)
+        pixel, t_ev, on = pixel[fired], t_ev[fired], cand.on[order][fired]
+        last = np.ones(len(pixel), bool)  # a pixel's latest event sets its dead time
+        last[:-1] = pixel[1:] != pixel[:-1]
+        self._t_ready[self._tensor(pixel[last])] = self._tensor(t_ev[last] + self._t_ref)
+        self._diff[self._tensor(pixel)] = 0.0
+        return self._tensor(pixel), self._tensor(t_ev), self._tensor(on)
+
+    def _pack(self, index: torch.Tensor, t_ev: torch.Tensor, on: torch.Tensor) -> np.ndarray:
+        """Sort by time (stable: a pixel's events keep their order) into the structured event array."""
+        t_int = torch.floor(t_ev + 0.5).to(torch.int64)
+        if self.device.type == "cpu":
+            t_np = t_int.numpy()
+            order = stable_time_order(t_np)
+            t_np, index, on = t_np[order], index.numpy()[order], on.numpy()[order]
+        else:
+            t_int, order = torch.sort(t_int, stable=True)
+            t_np, index, on = t_int.cpu().numpy(), index[order].cpu().numpy(), on[order].cpu().numpy()
+        out = np.empty(len(t_np), dtype=EVENT_DTYPE)
+        out["x"], out["y"] = index % self.width, index // self.width
+        out["t"], out["p"] = t_np, on
+        return out
+
+    # ------------------------------------------------------------------------------------------ resume
+
+    def state_dict(self) -> dict[str, np.ndarray]:
+        """Everything needed to continue this stream exactly after a restart (numpy arrays)."""
+        if self._t_us is None:
+            raise EtsimError("the simulator has no state before its first frame")
+        rng_state = json.dumps(self._rng.bit_generator.state).encode()
+        return {
+            "lp": self._lp.cpu().numpy().copy(),
+            "log_prev": self._log_prev.cpu().numpy().copy(),
+            "diff": self._diff.cpu().numpy().copy(),
+            "t_ready": self._t_ready.cpu().numpy().copy(),
+            "t_us": np.array(self._t_us),
+            "rng": np.frombuffer(rng_state, dtype=np.uint8).copy(),
+        }
+
+    def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
+        """Restore a :meth:`state_dict` taken from a simulator built with the same config and seed."""
+        self._lp, self._log_prev, self._diff, self._t_ready = (
+            self._tensor(np.array(state[k])) for k in ("lp", "log_prev", "diff", "t_ready")
+        )
+        self._t_us = float(state["t_us"])
+        self._rng.bit_generator.state = json.loads(bytes(np.asarray(state["rng"], dtype=np.uint8)).decode())
+
+
+def stable_time_order(t: np.ndarray) -> np.ndarray:
+    """The stable argsort of int64 microsecond times, by LSD radix on 16-bit digits (numpy's radix sort).
+
+    One frame's events span a short time, so one or two 16-bit passes replace a comparison sort that
+    costs ten times more.
+    """
+    if len(t) == 0:
+        return np.zeros(0, np.int64)
+    rel = t - t.min()
+    span = int(rel.max())
+    if span >= 1 << 32:
+        return np.argsort(t, kind="stable")
+    order = np.argsort((rel & 0xFFFF).astype(np.uint16), kind="stable")
+    if span >= 1 << 16:
+        order = order[np.argsort((rel[order] >> 16).astype(np.uint16), kind="stable")]
+    return order
+
+
+def fire_in_turn(pixel: np.ndarray, t: np.ndarray, ready: np.ndarray, t_ref: float) -> np.ndarray:
+    """Which candidate events fire, given as (pixel, time) sorted by pixel then time.
+
+    A candidate fires when its pixel is past its dead time (``ready``, then the last firing + ``t_ref``);
+    each pass of the loop fires the first live candidate of every pixel, so it runs as many times as
+    the most events one pixel fires, not once per candidate.
+    """
+    fired = np.zeros(len(t), bool)
+    bound = ready.copy()
+    rest = np.arange(len(t))
+    while len(rest):
+        rest = rest[t[rest] >= bound[rest]]  # the dead time only grows: these can never fire
+        if not len(rest):
+            break
+        first = np.r_[True, pixel[rest][1:] != pixel[rest][:-1]]
+        fired[rest[first]] = True
+        group = np.cumsum(first) - 1
+        bound[rest[~first]] = t[rest[first]][group[~first]] + t_ref
+        rest = rest[~first]
+    return fired
+
+
+def lowpass_after(
+    k: int | torch.Tensor,
+    substeps: int,
+    lp0: torch.Tensor,
+    log0: torch.Tensor,
+    log1: torch.Tensor,
+    eps: torch.Tensor,
+) -> torch.Tensor:
+    """The low-pass after ``k`` of ``substeps`` steps of ``eps = h / tau`` on the input ramp ``log0 -> log1``.
+
+    Each step is the exact response to the input held at the step's end, ``lp += (1 - a)(L - lp)`` with
+    ``a = exp(-eps)`` (v2e's ``lp += eps (L - lp)`` to first order, but stable for any ``eps``). With
+    ``L_j = L0 + j delta`` and ``u_j = lp_j - L_j``: ``u_{j+1} = a (u_j - delta)``, so
+    ``u_k = a^k u_0 - a delta (1 - a^k) / (1 - a)``; expm1 keeps small ``eps`` exact.
+    """
+    delta = (log1 - log0) / substeps
+    grown = -torch.expm1(-k * eps)  # 1 - a^k
+    lag = torch.exp(-eps) * delta * grown / -torch.expm1(-eps)
+    return log0 + k * delta + (1.0 - grown) * (lp0 - log0) - lag
+
+
+def free_path_extremum(
+    d0: torch.Tensor,
+    lp0: torch.Tensor,
+    log0: torch.Tensor,
+    log1: torch.Tensor,
+    eps: torch.Tensor,
+    substeps: torch.Tensor,
+    leak: torch.Tensor,
+) -> torch.Tensor:
+    """The interior extremum of ``d`` over a frame without events (``d0`` where there is none).
+
+    Over substep index ``k`` (continuous), ``d(k) = d0 - u0 + k g + u* + (u0 - u*) a^k`` (see
+    :func:`lowpass_after`; ``g`` adds the leak) is a line plus an exponential, so it has at most one
+    stationary point, where ``a^k = g / ((u0 - u*) eps)``. Bounding the node values by it decides
+    which pixels can fire without evaluating every node.
+    """
+    delta = (log1 - log0) / substeps
+    u0 = lp0 - log0
+    u_star = -delta / torch.expm1(eps)
+    slope = delta + leak / substeps
+    c = u0 - u_star
+    ratio = slope / (c * eps)
+    k = torch.clamp(-torch.log(ratio) / eps, min=0.0)
+    k = torch.where(ratio > 0, torch.minimum(k, substeps), 0.0)
+    return d0 - u0 + k * slope + u_star + c * torch.exp(-eps * k)
+
+
+def crossings(
+    d: torch.Tensor,
+    t_ready: torch.Tensor,
+    rise: torch.Tensor,
+    c_on: torch.Tensor,
+    c_off: torch.Tensor,
+    ta: torch.Tensor,
+    span: torch.Tensor,
+    t_ref: float,
+) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+    """Events of pixels whose ``d = signal - reference`` rises linearly by ``rise`` over ``[ta, ta+span]`` us.
+
+    A pixel still blind (``t_ready`` after ``ta``) resets ``d`` to 0 at ``t_ready``. From then on the
+    first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` fires; each event blinds the pixel for
+    ``t_ref`` and resets ``d`` to 0 at its end, so events follow every ``t_ref + C / |rise|`` (fractions
+    of the span below). Returns the new ``d`` and ``t_ready`` and (row, time in us, is ON) of each event.
+    """
+    end = ta + span
+    rel = ((t_ready - ta) / span).to(d.dtype)  # where the dead time ends, in fractions of the piece
+    tau_s = torch.clamp(rel, 0.0, 1.0)
+    d_s = d * (rel <= 0)  # a reset inside the piece starts d from 0
+    on = rise > 0
+    level = torch.where(on, c_on, -c_off)  # the threshold ahead, signed like the rise
+    tau1 = tau_s + torch.clamp((level - d_s) / rise, min=0.0)
+    rho = (t_ref / span).to(d.dtype)
+    period = rho + level / rise
+    rows = torch.nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0)).squeeze(1)
+    n_rows = torch.floor((1.0 + CROSSING_TOLERANCE - tau1[rows]) / period[rows]) + 1.0
+    n = torch.zeros_like(d).index_put_((rows,), n_rows)
+    first = ta[rows] + tau1[rows].double() * span[rows]
+    every = period[rows].double() * span[rows]
+    t_ready_new = t_ready.index_put((rows,), first + (n_rows - 1.0) * every + t_ref)
+    d_new = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (t_ready_new <= end)
+    counts = n_rows.long()
+    if not len(rows) or int(counts.max()) == 1:
+        return d_new, t_ready_new, (rows, first, on[rows])
+    rep = torch.repeat_interleave(counts)  # event -> its row in ``rows``
+    j = torch.arange(len(rep), device=d.device) - (torch.cumsum(counts, 0) - counts)[rep]
+    return d_new, t_ready_new, (rows[rep], first[rep] + j * every[rep], on[rows][rep])
