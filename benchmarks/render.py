@@ -17,29 +17,15 @@ os.environ.setdefault("MUJOCO_GL", "egl")  # for the mujoco.Renderer baseline: b
 
 import argparse
 import json
-import platform
 import time
 
 import mujoco
+from machine import machine
 
 from etsim.render.frame import linear_gray
 from etsim.render.stream import FrameStream
 from etsim.scene import build_scene
 from etsim.scene.library import resolve_scene
-
-
-def machine() -> dict:
-    cpu = next(
-        (ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name")), "?"
-    )
-    return {
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "mujoco": mujoco.__version__,
-        "MUJOCO_GL": os.environ.get("MUJOCO_GL"),
-        "platform": platform.platform(),
-    }
 
 
 def _rate(fn, n: int) -> float:

@@ -32,3 +32,9 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     with atomic_path(path) as tmp:
         tmp.write_text(text)
     return Path(path)
+
+
+def partial_path(path: str | os.PathLike) -> Path:
+    """Where a resumable writer keeps ``path`` while it is being written: ``.<name>.partial`` beside it."""
+    path = Path(path)
+    return path.with_name(f".{path.name}.partial")

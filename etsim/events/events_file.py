@@ -20,6 +20,7 @@ import numpy as np
 
 from etsim.errors import EtsimError
 from etsim.events.types import EVENT_DTYPE
+from etsim.files import partial_path
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: On-disk dtype of each event column.
@@ -158,7 +159,7 @@ class EventFileWriter:
             raise EtsimError(f"events file {self.path}: chunk_events={chunk_events} must be positive")
         _check_attrs(attrs)
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._partial = self.path.with_name(f".{self.path.name}.partial")
+        self._partial = partial_path(self.path)
         self._resumed_state: dict[str, np.ndarray] | None = None
         self._t_until = 0  # largest t_until_us promised so far
         self._last_t = 0  # largest event t so far

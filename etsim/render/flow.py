@@ -155,7 +155,8 @@ def next_render_time(
 ) -> float:
     """Next render time ``t + clamp(bound_px / speed, min_dt, max_dt)``, cut to ``t_stop`` exactly.
 
-    ``t_stop`` is a boundary (a tracking step) the caller must render at; speed 0 gives ``max_dt``.
+    ``t_stop`` is a boundary (a tracking step) the caller must render at; speed 0 gives ``max_dt``. A
+    step that would leave less than ``min_dt`` before ``t_stop`` goes to ``t_stop`` instead.
     """
     if not (np.isfinite(min_dt) and min_dt > 0 and np.isfinite(max_dt) and max_dt >= min_dt):
         raise ConfigError(f"min_dt, max_dt: need 0 < min_dt <= max_dt, finite, got {min_dt}, {max_dt}")
@@ -166,4 +167,6 @@ def next_render_time(
     if not t_stop > t:
         raise EtsimError(f"t_stop={t_stop} s must be after t={t} s")
     dt = max_dt if speed_px_s == 0 else float(np.clip(bound_px / speed_px_s, min_dt, max_dt))
-    return min(t + dt, t_stop)
+    if t_stop - (t + dt) < min_dt:  # no sliver of a step before t_stop (float sums land just short of it)
+        return t_stop
+    return t + dt

@@ -1,0 +1,61 @@
+"""``etsim simulate SCENE --seconds S --out DIR``: scene -> adaptive-rate render -> events, streamed."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from etsim.cli.render_cmd import scene_for
+from etsim.config import dump_yaml
+from etsim.events.config import load_event_config
+from etsim.events.simulate import SimulateJob, simulate
+from etsim.scene import build_scene
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register the ``simulate`` subcommand."""
+    p = sub.add_parser(
+        "simulate", help="stream a scene to DIR/events.h5 (+ events_right.h5) and DIR/tracking.h5"
+    )
+    p.add_argument("scene", help="a bundled scene name, a scene .yaml, or an MJCF .xml")
+    p.add_argument("--seconds", type=float, required=True, help="sim seconds")
+    p.add_argument(
+        "--config", default="default", help="event preset (clean, default, noisy, train) or a YAML file"
+    )
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor's mismatch and noise")
+    p.add_argument(
+        "--scene-seed",
+        type=int,
+        default=None,
+        help="domain-randomise textures, lights, motion with this seed",
+    )
+    p.add_argument("--tracking-rate", type=float, default=240.0, help="Hz of poses and depth (default 240)")
+    p.add_argument("--bound-px", type=float, default=0.5, help="largest image motion between renders (px)")
+    p.add_argument("--max-rate", type=float, default=20000.0, help="render rate ceiling in Hz")
+    p.add_argument("--gray", action="store_true", help="also store gray images at the tracking rate")
+    p.add_argument("--out", type=Path, required=True, help="output folder")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> None:
+    """Simulate and print a summary of what was written and how fast."""
+    spec = scene_for(args.scene, args.scene_seed)
+    job = SimulateJob(
+        scene_yaml=dump_yaml(spec),
+        scene_name=spec.name,
+        seconds=args.seconds,
+        config=load_event_config(args.config),
+        seed=args.seed,
+        tracking_rate=args.tracking_rate,
+        bound_px=args.bound_px,
+        min_rate_hz=min(args.tracking_rate, args.max_rate),
+        max_rate_hz=args.max_rate,
+        gray=args.gray,
+    )
+    report = simulate(build_scene(spec), job, args.out)
+    for path in report.paths:
+        print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    print(
+        f"{report.renders} renders ({report.renders / args.seconds:.0f} Hz mean), {report.events} events, "
+        f"{report.wall_s:.1f} s wall ({report.wall_s / args.seconds:.1f} s per sim second)"
+    )

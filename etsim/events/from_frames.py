@@ -1,0 +1,80 @@
+"""Events from a ``frames.h5`` of ``etsim render``: each camera's gray frames through the pixel model."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from etsim.events.config import EventConfig
+from etsim.events.events_file import EventFileWriter
+from etsim.events.pixel_model import EventSimulator
+from etsim.events.simulate import camera_seeds
+from etsim.render.frames_file import FramesFile
+
+
+def right_events_path(path: Path) -> Path:
+    """Where the right camera's events go beside ``path``: ``events.h5`` -> ``events_right.h5``."""
+    return path.with_name(f"{path.stem}_right{path.suffix}")
+
+
+def events_from_frames(
+    frames_path: Path, config: EventConfig, seed: int, out_path: Path, *, checkpoint_frames: int = 500
+) -> list[Path]:
+    """Write the events of every camera in ``frames_path``; a killed run resumes at its last checkpoint."""
+    frames_path, out_path = Path(frames_path), Path(out_path)
+    with FramesFile(frames_path) as probe:
+        cameras = ["left", "right"] if probe.stereo else ["left"]
+    paths = [out_path, right_events_path(out_path)][: len(cameras)]
+    seeds = camera_seeds(seed, len(cameras))
+    return [
+        _one_camera(frames_path, camera, config, cam_seed, path, checkpoint_frames)
+        for camera, cam_seed, path in zip(cameras, seeds, paths, strict=True)
+    ]
+
+
+def _one_camera(
+    frames_path: Path, camera: str, config: EventConfig, seed: int, out_path: Path, checkpoint_frames: int
+) -> Path:
+    with FramesFile(frames_path, camera) as frames:
+        sensor = EventSimulator(frames.height, frames.width, config, seed=seed)
+        job = json.dumps(
+            {
+                "frames": str(frames_path.resolve()),
+                "camera": camera,
+                "config": config.model_dump(mode="json"),
+                "seed": seed,
+                "n": len(frames),
+            },
+            sort_keys=True,
+        )
+        attrs = {
+            "config": sensor.config.model_dump_json(),
+            "seed": seed,
+            "source": str(frames_path),
+            "camera": camera,
+            "scene": str(frames.attrs.get("scene", "")),
+        }
+        writer = EventFileWriter(out_path, width=frames.width, height=frames.height, attrs=attrs, job=job)
+        start = 0
+        if writer.resumed_state is not None:
+            state = writer.resumed_state
+            start = int(state.pop("next_frame"))
+            sensor.load_state_dict(state)
+        with writer:
+            for i in tqdm(
+                range(start, len(frames)),
+                desc=f"events {camera}",
+                unit="frame",
+                initial=start,
+                total=len(frames),
+                disable=None,
+            ):
+                t = float(frames.t[i])
+                writer.append(sensor.step(frames.image("gray", i), t), math.floor(t * 1e6 + 0.5))
+                if (i + 1) % checkpoint_frames == 0 and i + 1 < len(frames):
+                    writer.checkpoint({**sensor.state_dict(), "next_frame": np.array(i + 1)})
+            return writer.close(math.ceil(float(frames.t[-1]) * 1e6))

@@ -1,0 +1,234 @@
+"""Scene -> adaptive-rate render -> events, streamed to disk without keeping frames; resumable.
+
+Renders happen at every tracking step and, between steps, as often as the image motion needs: the
+next render comes when the fastest pixel will have moved ``bound_px`` (ESIM's adaptive sampling, from
+the exact motion field of :mod:`etsim.render.flow`). Writes ``events.h5`` (and ``events_right.h5``
+for a stereo rig) and ``tracking.h5`` with poses and depth at the tracking rate (the ``frames.h5``
+layout). The low-pass filter's stability does not constrain the render rate: the pixel model
+substeps it on the interpolated log intensity.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import mujoco
+import numpy as np
+from tqdm import tqdm
+
+from etsim.errors import ConfigError
+from etsim.events.config import EventConfig
+from etsim.events.events_file import EventFileWriter
+from etsim.events.pixel_model import EventSimulator
+from etsim.files import partial_path
+from etsim.render.flow import max_image_speed, next_render_time
+from etsim.render.frames_file import FramesWriter
+from etsim.render.stream import FrameStream, tick_times
+from etsim.scene.build import BuiltScene
+
+_STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
+#: File names in the output folder, per rig camera.
+EVENT_FILES = ("events.h5", "events_right.h5")
+TRACKING_FILE = "tracking.h5"
+
+
+@dataclass(frozen=True)
+class SimulateJob:
+    """What one ``etsim simulate`` run produces; a partial output is resumed only for an identical job."""
+
+    scene_yaml: str
+    scene_name: str
+    seconds: float
+    config: EventConfig
+    seed: int
+    tracking_rate: float = 240.0
+    bound_px: float = 0.5
+    min_rate_hz: float = 240.0
+    max_rate_hz: float = 20000.0
+    gray: bool = False  # also store the gray image at each tracking step
+
+    def __post_init__(self) -> None:
+        if not 0 < self.min_rate_hz <= self.max_rate_hz:
+            raise ConfigError(
+                f"render rates: need 0 < min_rate_hz <= max_rate_hz, got {self.min_rate_hz}, "
+                f"{self.max_rate_hz}"
+            )
+
+    def key(self) -> str:
+        """Canonical JSON of the job."""
+        d = asdict(self)
+        d["config"] = self.config.model_dump(mode="json")
+        return json.dumps(d, sort_keys=True)
+
+
+@dataclass
+class SimulateReport:
+    """What a run did: counts and wall time (for the command's summary and the benchmarks)."""
+
+    paths: list[Path] = field(default_factory=list)
+    renders: int = 0
+    events: int = 0
+    wall_s: float = 0.0
+
+
+def camera_seeds(seed: int, n: int) -> list[int]:
+    """Independent per-camera seeds (two sensors of a stereo rig have their own mismatch and noise)."""
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(n)]
+
+
+def simulate(
+    scene: BuiltScene, job: SimulateJob, out_dir: Path, *, checkpoint_steps: int = 240
+) -> SimulateReport:
+    """Run ``job`` on ``scene`` into ``out_dir``; a killed run resumes from its last checkpoint."""
+    out_dir = Path(out_dir)
+    steps = tick_times(job.seconds, job.tracking_rate)
+    n_cams = len(scene.camera_ids)
+    sensors = [
+        EventSimulator(scene.height, scene.width, job.config, seed=s) for s in camera_seeds(job.seed, n_cams)
+    ]
+    writers, tracking = _open_outputs(scene, job, out_dir, sensors)
+    report = SimulateReport()
+    start = time.perf_counter()
+    with FrameStream(scene, segmentation=bool(scene.moving) or scene.has_free_bodies) as stream:
+        resume = _resume_point(writers, tracking)
+        if resume is None:  # nothing to resume, or outputs killed between two of their checkpoints
+            for w in (*writers, tracking):
+                w.abort()
+                partial_path(w.path).unlink(missing_ok=True)
+            writers, tracking = _open_outputs(scene, job, out_dir, sensors)
+            t, k, ckpt = 0.0, 0, 0
+        else:
+            t, k, ckpt = _restore(resume, stream, sensors, writers, tracking)
+        try:
+            _run(stream, sensors, writers, tracking, job, steps, t, k, ckpt, checkpoint_steps, report)
+        except BaseException:
+            for w in (*writers, tracking):
+                w.abort()
+            raise
+    duration_us = round(job.seconds * 1e6)
+    report.paths = [w.close(duration_us) for w in writers] + [tracking.close()]
+    report.wall_s = time.perf_counter() - start
+    return report
+
+
+def _open_outputs(
+    scene: BuiltScene, job: SimulateJob, out_dir: Path, sensors: list[EventSimulator]
+) -> tuple[list[EventFileWriter], FramesWriter]:
+    """The event writers (one per camera) and the tracking-rate frames writer, resumed where possible."""
+    key = job.key()
+    writers = [
+        EventFileWriter(
+            out_dir / EVENT_FILES[i],
+            width=scene.width,
+            height=scene.height,
+            attrs={
+                "config": sensor.config.model_dump_json(),
+                "seed": sensor.seed,
+                "scene": job.scene_name,
+                "camera": ("left", "right")[i],
+            },
+            job=f"{key}/{i}",
+        )
+        for i, sensor in enumerate(sensors)
+    ]
+    attrs = {"rate": job.tracking_rate, "seed": job.seed, "scene": job.scene_name, "seconds": job.seconds}
+    fields = ("depth", "gray") if job.gray else ("depth",)
+    return writers, FramesWriter(out_dir / TRACKING_FILE, scene, key, attrs, fields)
+
+
+def _resume_point(writers: list[EventFileWriter], tracking: FramesWriter) -> list[dict] | None:
+    """The checkpoint states of every event file, if all outputs hold the same checkpoint; else None.
+
+    Outputs are checkpointed in turn (tracking frames, then right, then left events), so a kill between
+    two of them leaves different checkpoint ids, or fewer tracking frames than the events expect.
+    """
+    states = [w.resumed_state for w in writers]
+    if any(s is None for s in states) or tracking.resume_state is None:
+        return None
+    if len({int(s["ckpt"]) for s in states}) != 1 or tracking.n_frames < int(states[0]["steps_done"]):
+        return None
+    return states
+
+
+def _restore(
+    states: list[dict],
+    stream: FrameStream,
+    sensors: list[EventSimulator],
+    writers: list[EventFileWriter],
+    tracking: FramesWriter,
+) -> tuple[float, int, int]:
+    """Put the sim, the sensors and the tracking file back at the checkpoint: (time, steps done, id)."""
+    for sensor, state in zip(sensors, states, strict=True):
+        sensor.load_state_dict(
+            {k.removeprefix("pixel_"): v for k, v in state.items() if k.startswith("pixel_")}
+        )
+    master = states[0]
+    tracking.truncate(int(master["steps_done"]))
+    t = float(master["t"])
+    stream.sim.restore(master["sim"], t, _STATE_SPEC)
+    return t, int(master["steps_done"]), int(master["ckpt"])
+
+
+def _run(
+    stream: FrameStream,
+    sensors: list[EventSimulator],
+    writers: list[EventFileWriter],
+    tracking: FramesWriter,
+    job: SimulateJob,
+    steps: np.ndarray,
+    t: float,
+    k: int,
+    ckpt: int,
+    checkpoint_steps: int,
+    report: SimulateReport,
+) -> None:
+    """The render -> events loop from time ``t`` with ``k`` tracking steps already written."""
+    resumed = k > 0
+    batch = []
+    bar = tqdm(total=len(steps), initial=k, desc=f"simulate {job.scene_name}", unit="step", disable=None)
+    with bar:
+        while k < len(steps):
+            if resumed:  # the checkpointed tick was rendered and fed already: only the next time is needed
+                frame, resumed = stream.render_at(t), False
+            else:
+                frame = stream.render_at(t)
+                for sensor, writer, view in zip(sensors, writers, frame.views, strict=True):
+                    events = sensor.step(view.gray, t)
+                    writer.append(events, math.floor(t * 1e6 + 0.5))
+                    report.events += len(events)
+                report.renders += 1
+                if t == steps[k]:
+                    batch.append(frame)
+                    k += 1
+                    bar.update()
+                    if k % checkpoint_steps == 0 and k < len(steps):
+                        ckpt += 1
+                        _checkpoint(stream, sensors, writers, tracking, batch, t, k, ckpt)
+                        batch = []
+                if k == len(steps):
+                    break
+            speed = max_image_speed(frame, stream.sim)
+            t = next_render_time(
+                t,
+                speed,
+                bound_px=job.bound_px,
+                min_dt=1.0 / job.max_rate_hz,
+                max_dt=1.0 / job.min_rate_hz,
+                t_stop=float(steps[k]),
+            )
+        tracking.append(batch)
+
+
+def _checkpoint(stream, sensors, writers, tracking, batch, t, k, ckpt) -> None:
+    """Flush the tracking frames, then each event file with the state to resume from (left last)."""
+    tracking.append(batch)
+    sim_state = stream.sim.state(_STATE_SPEC)
+    tracking.checkpoint(sim_state)
+    common = {"ckpt": np.array(ckpt), "t": np.array(t), "steps_done": np.array(k), "sim": sim_state}
+    for sensor, writer in reversed(list(zip(sensors, writers, strict=True))):
+        pixel = {f"pixel_{name}": value for name, value in sensor.state_dict().items()}
+        writer.checkpoint({**common, **pixel})
