@@ -72,7 +72,8 @@ class EventSimulator:
         self._diff = put(params.initial_diff)
         self._lp = self._log_prev = None  # filtered and raw log intensity of the last frame
         n = self.height * self.width
-        self._t_ready = torch.full((n,), -math.inf, dtype=torch.float64, device=self.device)
+        # microseconds from the last frame's time until each pixel's dead time ends (<= 0: it is ready)
+        self._ready = torch.full((n,), -1.0, dtype=torch.float32, device=self.device)
         self._t_us: float | None = None
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
@@ -105,13 +106,14 @@ class EventSimulator:
             substeps, eps, lp_end = None, None, log1
         leak = self._leak * dt
         d_end = self._diff + (lp_end - self._lp) + leak
-        active = self._may_fire(log1, leak, t0_us)
-        index, t_ev, on = self._fire(active, log1, eps, substeps, leak, d_end, t0_us, t1_us)
+        active = self._may_fire(log1, leak)
+        index, t_ev, on = self._fire(active, log1, eps, substeps, leak, d_end, t1_us - t0_us)
         self._lp, self._log_prev, self._diff = lp_end, log1, d_end
         if not self._noise.silent:
             noise = self._noise_events(inten, t0_us, t1_us)
             index, t_ev, on = (torch.cat([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
-        return self._pack(index, t_ev, on)
+        self._ready = torch.clamp(self._ready - (t1_us - t0_us), min=-1.0)  # now relative to t1
+        return self._pack(index, t_ev, on, t0_us)
 
     def _check(self, gray: np.ndarray | torch.Tensor, t: float) -> torch.Tensor:
         """The frame as a flat float32 tensor on the device, after checking shape, values and time."""
@@ -132,7 +134,7 @@ class EventSimulator:
             )
         return x
 
-    def _may_fire(self, log1: torch.Tensor, leak: torch.Tensor, t0_us: float) -> torch.Tensor:
+    def _may_fire(self, log1: torch.Tensor, leak: torch.Tensor) -> torch.Tensor:
         """Indices of pixels that can cross a threshold this frame or owe a reset (a cheap superset).
 
         The filtered signal stays inside the hull of its start value and the input's two ends.
@@ -142,8 +144,8 @@ class EventSimulator:
         up = self._diff + torch.relu(hi - self._lp) + leak
         down = self._diff - torch.relu(self._lp - lo)
         margin = 1.0 - 1e-4
-        mask = (up >= self._c_on * margin) | (down <= -self._c_off * margin) | (self._t_ready > t0_us)
-        return torch.nonzero(mask).squeeze(1)
+        mask = (up >= self._c_on * margin) | (down <= -self._c_off * margin) | (self._ready > 0)
+        return nonzero(mask)
 
     def _fire(
         self,
@@ -153,16 +155,17 @@ class EventSimulator:
         substeps: torch.Tensor | None,
         leak: torch.Tensor,
         d_end: torch.Tensor,
-        t0_us: float,
-        t1_us: float,
+        dt_us: float,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
         """Crossings and dead time of the ``active`` pixels, substep by substep; writes back their state.
+
+        Event times come back in microseconds from the frame's start (float32).
 
         Each pixel has its own substep count (bright pixels filter faster). Only pixels whose free path
         (no events) crosses a threshold at a node, or that owe a reset, walk their substeps.
         """
         dev = self.device
-        out = [(active[:0], torch.zeros(0, dtype=torch.float64, device=dev), active[:0].bool())]
+        out = [(active[:0], torch.zeros(0, device=dev), active[:0].bool())]
         if not active.numel():
             return out[0]
         lp0, d0 = self._lp[active], self._diff[active]
@@ -172,7 +175,7 @@ class EventSimulator:
         steps = torch.ones_like(lp0) if substeps is None else substeps[active]
         n_max = int(steps.max())
         if n_max > 1:  # a filtered path can peak between its ends: add its extremum
-            multi = torch.nonzero(steps > 1).squeeze(1)
+            multi = nonzero(steps > 1)
             a = active[multi]
             peak = free_path_extremum(
                 d0[multi], lp0[multi], self._log_prev[a], log1[a], eps[a], steps[multi], leak[a]
@@ -180,30 +183,35 @@ class EventSimulator:
             reach_hi[multi] = torch.maximum(reach_hi[multi], peak)
             reach_lo[multi] = torch.minimum(reach_lo[multi], peak)
         margin = 1.0 - 1e-4
-        hit = (reach_hi >= c_on * margin) | (reach_lo <= -c_off * margin) | (self._t_ready[active] > t0_us)
-        walk = torch.nonzero(hit).squeeze(1)
+        hit = (reach_hi >= c_on * margin) | (reach_lo <= -c_off * margin) | (self._ready[active] > 0)
+        walk = nonzero(hit)
         if n_max > 1:  # sorted by substep count, the pixels still stepping at substep j are a prefix
             walk = walk[torch.argsort(steps[walk], descending=True, stable=True)]
         pixels = active[walk]
-        d, t_ready, c_on, c_off, steps = d0[walk], self._t_ready[pixels], c_on[walk], c_off[walk], steps[walk]
-        span = (t1_us - t0_us) / steps.double()
+        d, ready, c_on, c_off, steps = d0[walk], self._ready[pixels], c_on[walk], c_off[walk], steps[walk]
+        span = dt_us / steps
         # walkers with more than j substeps, for each j
         still = torch.searchsorted(-steps, -torch.arange(n_max, device=dev, dtype=steps.dtype))
         rise = self._substep_rises(pixels, walk, steps, lp0, d0, free_end, log1, eps, leak, n_max)
+        fixed = torch.stack([c_on, c_off, span])  # gathered together: one index op instead of three
         for j, n in enumerate(still.tolist()):
-            d[:n], t_ready[:n], (row, t_ev, on) = crossings(
-                d[:n],
-                t_ready[:n],
-                rise[j, :n],
-                c_on[:n],
-                c_off[:n],
-                t0_us + j * span[:n],
-                span[:n],
-                self._t_ref,
+            r = rise[j, :n]
+            if n_max == 1:  # one piece: every walker needs the event logic
+                sel, d_j, ready_j, (c_on_j, c_off_j, span_j) = slice(None), d[:n], ready[:n], fixed[:, :n]
+            else:  # only pixels that owe a reset or cross a threshold in this substep need it
+                free = d[:n] + r
+                sel = nonzero(
+                    (ready[:n] > j * span[:n]) | (free >= c_on[:n] * margin) | (free <= -c_off[:n] * margin)
+                )
+                d_j, ready_j, r = d[sel], ready[sel], r[sel]
+                c_on_j, c_off_j, span_j = fixed[:, sel]
+                d[:n] = free
+            d[sel], ready[sel], (row, t_ev, on) = crossings(
+                d_j, ready_j, r, c_on_j, c_off_j, j * span_j, span_j, self._t_ref
             )
-            out.append((pixels[row], t_ev, on))
+            out.append((pixels[row] if n_max == 1 else pixels[sel[row]], t_ev, on))
         d_end[pixels] = d
-        self._t_ready[pixels] = t_ready
+        self._ready[pixels] = ready
         return tuple(torch.cat(cols) for cols in zip(*out, strict=True))
 
     def _substep_rises(
@@ -222,7 +230,7 @@ class EventSimulator:
         """(n_max, W) rise of ``d`` over each substep of the walking pixels; zero past a pixel's own count."""
         rise = torch.zeros((n_max, len(walk)), dtype=lp0.dtype, device=self.device)
         rise[0] = free_end[walk] - d0[walk]
-        multi = torch.nonzero(steps > 1).squeeze(1)
+        multi = nonzero(steps > 1)
         if multi.numel():
             m, a = steps[multi], pixels[multi]
             k = torch.minimum(torch.arange(n_max + 1, device=self.device, dtype=m.dtype)[:, None], m)
@@ -243,18 +251,22 @@ class EventSimulator:
         order = np.lexsort((cand.t_us, cand.index))
         order = order[keep[order]]
         pixel, t_ev = cand.index[order], cand.t_us[order]
-        ready = self._t_ready[self._tensor(pixel)].cpu().numpy()
+        ready = self._ready[self._tensor(pixel)].cpu().numpy().astype(np.float64)
+        t_ev = t_ev - t0_us  # from the frame's start, like the dead time
         fired = fire_in_turn(pixel, t_ev, ready, self._t_ref)
         pixel, t_ev, on = pixel[fired], t_ev[fired], cand.on[order][fired]
         last = np.ones(len(pixel), bool)  # a pixel's latest event sets its dead time
         last[:-1] = pixel[1:] != pixel[:-1]
-        self._t_ready[self._tensor(pixel[last])] = self._tensor(t_ev[last] + self._t_ref)
+        self._ready[self._tensor(pixel[last])] = self._tensor((t_ev[last] + self._t_ref).astype(np.float32))
         self._diff[self._tensor(pixel)] = 0.0
-        return self._tensor(pixel), self._tensor(t_ev), self._tensor(on)
+        return self._tensor(pixel), self._tensor(t_ev.astype(np.float32)), self._tensor(on)
 
-    def _pack(self, index: torch.Tensor, t_ev: torch.Tensor, on: torch.Tensor) -> np.ndarray:
-        """Sort by time (stable: a pixel's events keep their order) into the structured event array."""
-        t_int = torch.floor(t_ev + 0.5).to(torch.int64)
+    def _pack(self, index: torch.Tensor, t_ev: torch.Tensor, on: torch.Tensor, t0_us: float) -> np.ndarray:
+        """Sort by time (stable: a pixel's events keep their order) into the structured event array.
+
+        ``t_ev`` are microseconds from ``t0_us``; timestamps round to whole microseconds.
+        """
+        t_int = torch.floor(t_ev.double() + (t0_us + 0.5)).to(torch.int64)
         if self.device.type == "cpu":
             t_np = t_int.numpy()
             order = stable_time_order(t_np)
@@ -278,15 +290,15 @@ class EventSimulator:
             "lp": self._lp.cpu().numpy().copy(),
             "log_prev": self._log_prev.cpu().numpy().copy(),
             "diff": self._diff.cpu().numpy().copy(),
-            "t_ready": self._t_ready.cpu().numpy().copy(),
+            "ready": self._ready.cpu().numpy().copy(),
             "t_us": np.array(self._t_us),
             "rng": np.frombuffer(rng_state, dtype=np.uint8).copy(),
         }
 
     def load_state_dict(self, state: dict[str, np.ndarray]) -> None:
         """Restore a :meth:`state_dict` taken from a simulator built with the same config and seed."""
-        self._lp, self._log_prev, self._diff, self._t_ready = (
-            self._tensor(np.array(state[k])) for k in ("lp", "log_prev", "diff", "t_ready")
+        self._lp, self._log_prev, self._diff, self._ready = (
+            self._tensor(np.array(state[k])) for k in ("lp", "log_prev", "diff", "ready")
         )
         self._t_us = float(state["t_us"])
         self._rng.bit_generator.state = json.loads(bytes(np.asarray(state["rng"], dtype=np.uint8)).decode())
@@ -382,40 +394,47 @@ def free_path_extremum(
 
 def crossings(
     d: torch.Tensor,
-    t_ready: torch.Tensor,
+    ready: torch.Tensor,
     rise: torch.Tensor,
     c_on: torch.Tensor,
     c_off: torch.Tensor,
-    ta: torch.Tensor,
+    start: torch.Tensor,
     span: torch.Tensor,
     t_ref: float,
 ) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
-    """Events of pixels whose ``d = signal - reference`` rises linearly by ``rise`` over ``[ta, ta+span]`` us.
+    """Events of pixels whose ``d = signal - reference`` rises linearly by ``rise`` over one piece of time.
 
-    A pixel still blind (``t_ready`` after ``ta``) resets ``d`` to 0 at ``t_ready``. From then on the
-    first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` fires; each event blinds the pixel for
-    ``t_ref`` and resets ``d`` to 0 at its end, so events follow every ``t_ref + C / |rise|`` (fractions
-    of the span below). Returns the new ``d`` and ``t_ready`` and (row, time in us, is ON) of each event.
+    Times are microseconds from the frame's start: the piece is ``[start, start + span]``, the dead
+    time ends at ``ready``. A pixel still blind at ``start`` resets ``d`` to 0 at ``ready``. From then
+    on the first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` fires; each event blinds the pixel
+    for ``t_ref`` and resets ``d`` to 0 at its end, so events follow every ``t_ref + C / |rise|``
+    (fractions of the span below). Returns the new ``d`` and ``ready`` and (row, time, is ON) per event.
     """
-    end = ta + span
-    rel = ((t_ready - ta) / span).to(d.dtype)  # where the dead time ends, in fractions of the piece
+    rel = (ready - start) / span  # where the dead time ends, in fractions of the piece
     tau_s = torch.clamp(rel, 0.0, 1.0)
     d_s = d * (rel <= 0)  # a reset inside the piece starts d from 0
     on = rise > 0
     level = torch.where(on, c_on, -c_off)  # the threshold ahead, signed like the rise
     tau1 = tau_s + torch.clamp((level - d_s) / rise, min=0.0)
-    rho = (t_ref / span).to(d.dtype)
+    rho = t_ref / span
     period = rho + level / rise
-    rows = torch.nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0)).squeeze(1)
+    rows = nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0))
     n_rows = torch.floor((1.0 + CROSSING_TOLERANCE - tau1[rows]) / period[rows]) + 1.0
     n = torch.zeros_like(d).index_put_((rows,), n_rows)
-    first = ta[rows] + tau1[rows].double() * span[rows]
-    every = period[rows].double() * span[rows]
-    t_ready_new = t_ready.index_put((rows,), first + (n_rows - 1.0) * every + t_ref)
-    d_new = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (t_ready_new <= end)
+    first = start[rows] + tau1[rows] * span[rows]
+    every = period[rows] * span[rows]
+    ready_new = ready.index_put((rows,), first + (n_rows - 1.0) * every + t_ref)
+    d_new = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (ready_new <= start + span)
     counts = n_rows.long()
     if not len(rows) or int(counts.max()) == 1:
-        return d_new, t_ready_new, (rows, first, on[rows])
+        return d_new, ready_new, (rows, first, on[rows])
     rep = torch.repeat_interleave(counts)  # event -> its row in ``rows``
     j = torch.arange(len(rep), device=d.device) - (torch.cumsum(counts, 0) - counts)[rep]
-    return d_new, t_ready_new, (rows[rep], first[rep] + j * every[rep], on[rows][rep])
+    return d_new, ready_new, (rows[rep], first[rep] + j * every[rep], on[rows][rep])
+
+
+def nonzero(mask: torch.Tensor) -> torch.Tensor:
+    """Indices of the true entries of a 1-D mask (numpy's is several times faster on the CPU)."""
+    if mask.device.type == "cpu":
+        return torch.from_numpy(np.flatnonzero(mask.numpy()))
+    return torch.nonzero(mask).squeeze(1)

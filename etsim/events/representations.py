@@ -154,10 +154,14 @@ REPRESENTATIONS: dict[str, Callable[..., np.ndarray]] = {
     "voxel": voxel_grid,
 }
 
+#: The default, as DeepEvT's (its ``time_surfaces_v2_5``): the latest time keeps sub-bin timing that
+#: counts lose, and, unlike the voxel grid, it needs no normalisation that depends on the whole window.
+DEFAULT_REPRESENTATION = "sbt_max"
+
 
 def represent(
     name: str, events: np.ndarray, t0: int, t1: int, height: int, width: int, bins: int = 5
-) -> np.ndarray:
+) -> np.ndarray:  # the trackers pick ``name`` from their config; DEFAULT_REPRESENTATION otherwise
     """The representation ``name`` (a key of :data:`REPRESENTATIONS`) of the events in [t0, t1)."""
     if name not in REPRESENTATIONS:
         raise ConfigError(f"unknown event representation {name!r}; valid: {', '.join(REPRESENTATIONS)}")

@@ -80,8 +80,8 @@ class FreeMotion(StrictModel):
     """A free body under MuJoCo physics, starting with the given velocities."""
 
     kind: Literal["free"]
-    linear_velocity: Vec3 = (0.0, 0.0, 0.0)
-    angular_velocity_deg_s: Vec3 = (0.0, 0.0, 0.0)
+    linear_velocity: Vec3 = (0.0, 0.0, 0.0)  # m/s, world frame
+    angular_velocity_deg_s: Vec3 = (0.0, 0.0, 0.0)  # world frame
     density: float = Field(500.0, gt=0, description="kg/m^3")
 
 

@@ -6,7 +6,7 @@ import mujoco
 import numpy as np
 
 from etsim.errors import EtsimError
-from etsim.geometry import MJ_TO_CV, make_pose, matrix_to_quat_wxyz
+from etsim.geometry import MJ_TO_CV, make_pose, matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from etsim.scene.build import BuiltScene
 
 
@@ -37,9 +37,11 @@ class SceneSim:
             motion = obj.motion
             if motion.kind == "free":
                 jnt = self.model.body(obj.name).jntadr[0]
-                dof = self.model.jnt_dofadr[jnt]
+                dof, adr = self.model.jnt_dofadr[jnt], self.model.jnt_qposadr[jnt]
+                R_wb = quat_wxyz_to_matrix(self.data.qpos[adr + 3 : adr + 7])
                 self.data.qvel[dof : dof + 3] = motion.linear_velocity
-                self.data.qvel[dof + 3 : dof + 6] = np.radians(motion.angular_velocity_deg_s)
+                # the spec gives the spin in the world frame; a free joint's angular velocity is local
+                self.data.qvel[dof + 3 : dof + 6] = R_wb.T @ np.radians(motion.angular_velocity_deg_s)
         self._t = 0.0
         self._place_kinematic(0.0)
         mujoco.mj_forward(self.model, self.data)

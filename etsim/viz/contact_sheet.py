@@ -30,7 +30,8 @@ def ids_to_bgr(ids: np.ndarray) -> np.ndarray:
     return bgr
 
 
-def _label(img: np.ndarray, text: str) -> np.ndarray:
+def label(img: np.ndarray, text: str) -> np.ndarray:
+    """``img`` with ``text`` written in its top-left corner, legible on any background."""
     img = img.copy()
     cv2.putText(img, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (0, 0, 0), 3, cv2.LINE_AA)
     cv2.putText(img, text, (4, 14), cv2.FONT_HERSHEY_SIMPLEX, 0.4, (255, 255, 255), 1, cv2.LINE_AA)
@@ -43,11 +44,11 @@ def contact_sheet(views: list[tuple[float, CameraView]]) -> np.ndarray:
     for t, v in views:
         seg = ids_to_bgr(v.body_id) if v.body_id is not None else np.zeros_like(v.rgb)
         cells = [
-            _label(v.rgb[..., ::-1], f"t={t:.2f}s rgb"),
-            _label(
+            label(v.rgb[..., ::-1], f"t={t:.2f}s rgb"),
+            label(
                 depth_to_bgr(v.depth), f"depth {np.nanmin(v.depth):.2f}-{np.percentile(v.depth, 95):.1f} m"
             ),
-            _label(seg, "body id"),
+            label(seg, "body id"),
         ]
         rows.append(np.concatenate(cells, axis=1))
     return np.concatenate(rows, axis=0)
