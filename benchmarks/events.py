@@ -5,7 +5,8 @@ from t = 1 s and kept in memory, so only the pixel model is timed. The reference
 (:mod:`etsim.events.reference`, the same model pixel by pixel) runs on the first few of the same
 frames; the speed-up is the ratio of frames/s. Noise on: the ``default`` preset (v2e's CLI defaults:
 300 Hz low-pass, 0.5 ms dead time, leak and shot noise); noise off: the same without leak and shot
-noise; ``clean``: no low-pass, no dead time, no noise.
+noise; ``default, no low-pass``: the default without the photoreceptor filter (what the filter costs);
+``clean``: no low-pass, no dead time, no noise.
 
 Usage: python benchmarks/events.py [--frames 300] [--reference-frames 3]
 Prints a JSON record (with the machine) and a short table. Target on the 2-core CPU: >= 300 frames/s
@@ -51,6 +52,7 @@ def presets() -> dict:
     return {
         "default (noise on)": default,
         "default, noise off": default.model_copy(update={"leak_rate_hz": 0.0, "shot_noise_rate_hz": 0.0}),
+        "default, no low-pass": default.model_copy(update={"cutoff_hz": 0.0}),
         "clean": load_event_config("clean"),
     }
 
@@ -101,12 +103,12 @@ def main() -> None:
     record = {"benchmark": "events", "frame_rate_hz": RATE_HZ, "machine": machine(), "results": rows}
     print(json.dumps(record, indent=2))
     print(
-        f"\n{'resolution':>10} | {'preset':<19} | {'ev/frame':>8} | {'frames/s':>8} | {'Mev/s':>6} | "
+        f"\n{'resolution':>10} | {'preset':<20} | {'ev/frame':>8} | {'frames/s':>8} | {'Mev/s':>6} | "
         f"{'reference fps':>13} | speed-up"
     )
     for r in rows:
         print(
-            f"{r['width']:>4} x {r['height']:<3} | {r['preset']:<19} | {r['events_per_frame']:>8} | "
+            f"{r['width']:>4} x {r['height']:<3} | {r['preset']:<20} | {r['events_per_frame']:>8} | "
             f"{r['torch_fps']:>8} | {r['torch_Mev_s']:>6} | {r['reference_fps']:>13} | {r['speedup']:>6}x"
         )
     main_row = rows[0]

@@ -151,14 +151,15 @@ def test_low_pass_delays_a_step_like_an_rc_filter():
     # crosses k theta at t_k = -tau ln(1 - k theta / dL), whatever the frame interval.
     cfg = IDEAL.model_copy(update={"cutoff_hz": 100.0})
     tau = 1 / (2 * math.pi * 100.0)
-    lo, hi = 1.0 * math.exp(-1.0), 1.0  # the log intensity steps up by 1.0
+    step = 0.9  # the log intensity steps up by 0.9: levels 0.2 .. 0.8 are crossed, 1.0 never
+    lo, hi = math.exp(-step), 1.0
     ramp_end = 1e-5  # the step happens within 10 us
     times = np.concatenate([[0.0, ramp_end], ramp_end + np.arange(1, 40) * 4e-3])
     frames = [np.full((1, 1), lo, np.float32)] + [np.full((1, 1), hi, np.float32)] * (len(times) - 1)
     events = run(EventSimulator(1, 1, cfg, seed=0), frames, times)
-    predicted = [-tau * math.log(1 - 0.2 * k) for k in range(1, 5)]
-    assert len(events) == 4  # the 5th level is only reached asymptotically
-    np.testing.assert_allclose(events["t"] * 1e-6, predicted, rtol=0.03, atol=2e-5)
+    predicted = [ramp_end - tau * math.log(1 - 0.2 * k / step) for k in range(1, 5)]
+    assert len(events) == 4 and events["p"].all()
+    np.testing.assert_allclose(events["t"] * 1e-6, predicted, rtol=0.01, atol=5e-6)
 
 
 def test_same_seed_same_events_and_seed_matters():

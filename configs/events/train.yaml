@@ -5,7 +5,7 @@ neg_thres: 0.2
 sigma_thres: 0.03
 threshold_range: [0.15, 0.3]
 cutoff_hz: 300.0
-max_filter_eps: 0.3
+filter_tolerance: 0.01
 leak_rate_hz: 0.01
 leak_rate_cov_decades: 0.1
 shot_noise_rate_hz: 0.001

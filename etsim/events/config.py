@@ -31,8 +31,11 @@ class EventConfig(StrictModel):
     cutoff_hz: float = pydantic.Field(
         300.0, ge=0, description="photoreceptor 3 dB cutoff at full intensity (0 = no low-pass)"
     )
-    max_filter_eps: float = pydantic.Field(
-        0.3, gt=0, le=1, description="largest low-pass step dt/tau; longer frame intervals are substepped"
+    filter_tolerance: float = pydantic.Field(
+        0.01,
+        gt=0,
+        le=1,
+        description="largest gap, in thresholds, between the low-pass output and the pieces it is cut into",
     )
     leak_rate_hz: float = pydantic.Field(0.01, ge=0, description="mean leak (ON noise) event rate per pixel")
     leak_rate_cov_decades: float = pydantic.Field(

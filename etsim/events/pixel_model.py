@@ -4,8 +4,8 @@ Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
 
 1. lin-log: ``L = ln(255 I)`` above the knee (20 DN), linear below it, continuous at the knee;
 2. photoreceptor low-pass ``dlp/dt = (L - lp) / tau``, ``tau = 1 / (2 pi f_c inten01)``, bright pixels
-   faster (v2e ``low_pass_filter``), on ``L`` interpolated linearly in time between frames, with
-   enough substeps that each has ``h / tau <= max_filter_eps`` (v2e warns above 0.3);
+   faster (v2e ``low_pass_filter``), solved exactly for ``L`` interpolated linearly in time between
+   frames, and cut into as many linear pieces as keep it within ``filter_tolerance`` of a threshold;
 3. the comparator sees ``d = lp - ref`` plus a leak that lowers ``ref`` at a frozen log-normal rate;
    between the nodes of the low-pass, ``d`` is linear in time, so each crossing of ``+C_on`` / ``-C_off``
    gets its own timestamp by linear interpolation (no timestamps shared across the array);
@@ -34,6 +34,9 @@ from etsim.events.types import EVENT_DTYPE
 
 #: Full scale of v2e's 8-bit intensity axis, on which its lin-log knee and ``inten01`` are defined.
 FULL_SCALE_DN = 255.0
+#: Most pieces one frame of one pixel is cut into for the low-pass (a bound on work, reached only by
+#: large jumps of intensity through a slow filter).
+MAX_SUBSTEPS = 8.0
 #: A crossing this close past a frame's end (in fractions of the frame) still belongs to the frame.
 CROSSING_TOLERANCE = 1e-6
 
@@ -98,16 +101,14 @@ class EventSimulator:
         dt = (t1_us - t0_us) * 1e-6
         inten = intensity01(x, self.config.linlog_knee_dn)
         if self.config.cutoff_hz > 0:
-            eps = inten * (dt * 2 * math.pi * self.config.cutoff_hz)
-            substeps = torch.clamp(torch.ceil(eps / self.config.max_filter_eps), min=1.0)
-            eps = eps / substeps
-            lp_end = lowpass_after(substeps, substeps, self._lp, self._log_prev, log1, eps)
+            frame_taus = inten * (dt * 2 * math.pi * self.config.cutoff_hz)  # frame length / tau
+            lp_end = lowpass_at(1.0, self._lp, self._log_prev, log1, frame_taus)
         else:
-            substeps, eps, lp_end = None, None, log1
+            frame_taus, lp_end = None, log1
         leak = self._leak * dt
         d_end = self._diff + (lp_end - self._lp) + leak
         active = self._may_fire(log1, leak)
-        index, t_ev, on = self._fire(active, log1, eps, substeps, leak, d_end, t1_us - t0_us)
+        index, t_ev, on = self._fire(active, log1, frame_taus, leak, d_end, t1_us - t0_us)
         self._lp, self._log_prev, self._diff = lp_end, log1, d_end
         if not self._noise.silent:
             noise = self._noise_events(inten, t0_us, t1_us)
@@ -151,18 +152,16 @@ class EventSimulator:
         self,
         active: torch.Tensor,
         log1: torch.Tensor,
-        eps: torch.Tensor | None,
-        substeps: torch.Tensor | None,
+        frame_taus: torch.Tensor | None,
         leak: torch.Tensor,
         d_end: torch.Tensor,
         dt_us: float,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Crossings and dead time of the ``active`` pixels, substep by substep; writes back their state.
+        """Crossings and dead time of the ``active`` pixels, piece by piece; writes back their state.
 
+        Only pixels whose free path (no events) crosses a threshold, or that owe a reset, walk their
+        pieces: as many as their low-pass output needs to be linear within ``filter_tolerance``.
         Event times come back in microseconds from the frame's start (float32).
-
-        Each pixel has its own substep count (bright pixels filter faster). Only pixels whose free path
-        (no events) crosses a threshold at a node, or that owe a reset, walk their substeps.
         """
         dev = self.device
         out = [(active[:0], torch.zeros(0, device=dev), active[:0].bool())]
@@ -172,71 +171,79 @@ class EventSimulator:
         free_end = d_end[active]
         c_on, c_off = self._c_on[active], self._c_off[active]
         reach_hi, reach_lo = torch.maximum(d0, free_end), torch.minimum(d0, free_end)
-        steps = torch.ones_like(lp0) if substeps is None else substeps[active]
-        n_max = int(steps.max())
-        if n_max > 1:  # a filtered path can peak between its ends: add its extremum
-            multi = nonzero(steps > 1)
-            a = active[multi]
-            peak = free_path_extremum(
-                d0[multi], lp0[multi], self._log_prev[a], log1[a], eps[a], steps[multi], leak[a]
-            )
-            reach_hi[multi] = torch.maximum(reach_hi[multi], peak)
-            reach_lo[multi] = torch.minimum(reach_lo[multi], peak)
+        if frame_taus is not None:  # a filtered path can bulge past its ends: widen by the bulge bound
+            bulge = curve_bound(lp0, self._log_prev[active], log1[active], frame_taus[active])
+            reach_hi, reach_lo = reach_hi + bulge, reach_lo - bulge
         margin = 1.0 - 1e-4
         hit = (reach_hi >= c_on * margin) | (reach_lo <= -c_off * margin) | (self._ready[active] > 0)
         walk = nonzero(hit)
-        if n_max > 1:  # sorted by substep count, the pixels still stepping at substep j are a prefix
-            walk = walk[torch.argsort(steps[walk], descending=True, stable=True)]
         pixels = active[walk]
-        d, ready, c_on, c_off, steps = d0[walk], self._ready[pixels], c_on[walk], c_off[walk], steps[walk]
-        span = dt_us / steps
-        # walkers with more than j substeps, for each j
-        still = torch.searchsorted(-steps, -torch.arange(n_max, device=dev, dtype=steps.dtype))
-        rise = self._substep_rises(pixels, walk, steps, lp0, d0, free_end, log1, eps, leak, n_max)
-        fixed = torch.stack([c_on, c_off, span])  # gathered together: one index op instead of three
-        for j, n in enumerate(still.tolist()):
-            r = rise[j, :n]
-            if n_max == 1:  # one piece: every walker needs the event logic
-                sel, d_j, ready_j, (c_on_j, c_off_j, span_j) = slice(None), d[:n], ready[:n], fixed[:, :n]
-            else:  # only pixels that owe a reset or cross a threshold in this substep need it
-                free = d[:n] + r
-                sel = nonzero(
-                    (ready[:n] > j * span[:n]) | (free >= c_on[:n] * margin) | (free <= -c_off[:n] * margin)
-                )
-                d_j, ready_j, r = d[sel], ready[sel], r[sel]
-                c_on_j, c_off_j, span_j = fixed[:, sel]
-                d[:n] = free
-            d[sel], ready[sel], (row, t_ev, on) = crossings(
-                d_j, ready_j, r, c_on_j, c_off_j, j * span_j, span_j, self._t_ref
+        if frame_taus is None:
+            steps = torch.ones(len(walk), device=dev)
+        else:
+            tolerance = torch.minimum(c_on[walk], c_off[walk]) * self.config.filter_tolerance
+            steps = substep_counts(bulge[walk], tolerance)
+        one = nonzero(steps == 1)
+        if len(one):  # one linear piece: all of them need the event logic, once
+            w, p = walk[one], pixels[one]
+            full = torch.full((len(one),), float(dt_us), device=dev)
+            d_new, ready_new, (row, t_ev, on) = crossings(
+                d0[w], self._ready[p], free_end[w] - d0[w], c_on[w], c_off[w], full * 0, full, self._t_ref
             )
-            out.append((pixels[row] if n_max == 1 else pixels[sel[row]], t_ev, on))
-        d_end[pixels] = d
-        self._ready[pixels] = ready
+            d_end[p], self._ready[p] = d_new, ready_new
+            out.append((p[row], t_ev, on))
+        many = nonzero(steps > 1)
+        if len(many):
+            out.extend(
+                self._walk_pieces(
+                    walk[many], pixels[many], steps[many], lp0, d0, log1, frame_taus, leak, d_end, dt_us
+                )
+            )
         return tuple(torch.cat(cols) for cols in zip(*out, strict=True))
 
-    def _substep_rises(
+    def _walk_pieces(
         self,
-        pixels: torch.Tensor,
         walk: torch.Tensor,
+        pixels: torch.Tensor,
         steps: torch.Tensor,
         lp0: torch.Tensor,
         d0: torch.Tensor,
-        free_end: torch.Tensor,
         log1: torch.Tensor,
-        eps: torch.Tensor | None,
+        frame_taus: torch.Tensor,
         leak: torch.Tensor,
-        n_max: int,
-    ) -> torch.Tensor:
-        """(n_max, W) rise of ``d`` over each substep of the walking pixels; zero past a pixel's own count."""
-        rise = torch.zeros((n_max, len(walk)), dtype=lp0.dtype, device=self.device)
-        rise[0] = free_end[walk] - d0[walk]
-        multi = nonzero(steps > 1)
-        if multi.numel():
-            m, a = steps[multi], pixels[multi]
-            k = torch.minimum(torch.arange(n_max + 1, device=self.device, dtype=m.dtype)[:, None], m)
-            nodes = lowpass_after(k, m, lp0[walk[multi]], self._log_prev[a], log1[a], eps[a])
-            rise[:, multi] = torch.diff(nodes, dim=0) + torch.where(k[1:] > k[:-1], leak[a] / m, 0.0)
-        return rise
+        d_end: torch.Tensor,
+        dt_us: float,
+    ) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+        """Pixels cut into several pieces walk them in turn; per piece, only those that can fire are run."""
+        dev = self.device
+        order = torch.argsort(steps, descending=True, stable=True)  # still walking at piece j: a prefix
+        walk, pixels, steps = walk[order], pixels[order], steps[order]
+        n_max = int(steps[0])
+        k = torch.minimum(torch.arange(n_max + 1, device=dev, dtype=steps.dtype)[:, None], steps)
+        nodes = lowpass_at(k / steps, lp0[walk], self._log_prev[pixels], log1[pixels], frame_taus[pixels])
+        rise = torch.diff(nodes, dim=0) + torch.where(k[1:] > k[:-1], leak[pixels] / steps, 0.0)
+        d, ready = d0[walk], self._ready[pixels]
+        c_on, c_off, span = self._c_on[pixels], self._c_off[pixels], dt_us / steps
+        fixed = torch.stack([c_on, c_off, span])  # gathered together: one index op instead of three
+        still = torch.searchsorted(-steps, -torch.arange(n_max, device=dev, dtype=steps.dtype))  # steps > j
+        margin = 1.0 - 1e-4
+        out = []
+        for j, n in enumerate(still.tolist()):
+            r = rise[j, :n]
+            free = d[:n] + r
+            sel = nonzero(
+                (ready[:n] > j * span[:n]) | (free >= c_on[:n] * margin) | (free <= -c_off[:n] * margin)
+            )
+            d_j, ready_j, r = d[sel], ready[sel], r[sel]
+            c_on_j, c_off_j, span_j = fixed[:, sel]
+            d[:n] = free
+            d[sel], ready[sel], (row, t_ev, on) = crossings(
+                d_j, ready_j, r, c_on_j, c_off_j, j * span_j, span_j, self._t_ref
+            )
+            out.append((pixels[sel[row]], t_ev, on))
+        d_end[pixels] = d
+        self._ready[pixels] = ready
+        return out
 
     @property
     def _t_ref(self) -> float:
@@ -344,52 +351,44 @@ def fire_in_turn(pixel: np.ndarray, t: np.ndarray, ready: np.ndarray, t_ref: flo
     return fired
 
 
-def lowpass_after(
-    k: int | torch.Tensor,
-    substeps: int,
+def lowpass_at(
+    s: float | torch.Tensor,
     lp0: torch.Tensor,
     log0: torch.Tensor,
     log1: torch.Tensor,
-    eps: torch.Tensor,
+    frame_taus: torch.Tensor,
 ) -> torch.Tensor:
-    """The low-pass after ``k`` of ``substeps`` steps of ``eps = h / tau`` on the input ramp ``log0 -> log1``.
+    """The low-pass output at fraction ``s`` of a frame whose input ramps linearly from ``log0`` to ``log1``.
 
-    Each step is the exact response to the input held at the step's end, ``lp += (1 - a)(L - lp)`` with
-    ``a = exp(-eps)`` (v2e's ``lp += eps (L - lp)`` to first order, but stable for any ``eps``). With
-    ``L_j = L0 + j delta`` and ``u_j = lp_j - L_j``: ``u_{j+1} = a (u_j - delta)``, so
-    ``u_k = a^k u_0 - a delta (1 - a^k) / (1 - a)``; expm1 keeps small ``eps`` exact.
+    The exact solution of ``dlp/dt = (L - lp) / tau`` for ``L(s) = L0 + D s`` with ``E`` = frame length /
+    ``tau``: ``lp(s) = L(s) + u0 exp(-E s) + D expm1(-E s) / E``, ``u0 = lp0 - L0``. Stable for any frame
+    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact.
     """
-    delta = (log1 - log0) / substeps
-    grown = -torch.expm1(-k * eps)  # 1 - a^k
-    lag = torch.exp(-eps) * delta * grown / -torch.expm1(-eps)
-    return log0 + k * delta + (1.0 - grown) * (lp0 - log0) - lag
+    decay = -frame_taus * s
+    delta = log1 - log0
+    return log0 + delta * s + (lp0 - log0) * torch.exp(decay) + delta * torch.expm1(decay) / frame_taus
 
 
-def free_path_extremum(
-    d0: torch.Tensor,
-    lp0: torch.Tensor,
-    log0: torch.Tensor,
-    log1: torch.Tensor,
-    eps: torch.Tensor,
-    substeps: torch.Tensor,
-    leak: torch.Tensor,
+def curve_bound(
+    lp0: torch.Tensor, log0: torch.Tensor, log1: torch.Tensor, frame_taus: torch.Tensor
 ) -> torch.Tensor:
-    """The interior extremum of ``d`` over a frame without events (``d0`` where there is none).
+    """How far the low-pass output can stray from the chord between its values at the frame's ends.
 
-    Over substep index ``k`` (continuous), ``d(k) = d0 - u0 + k g + u* + (u0 - u*) a^k`` (see
-    :func:`lowpass_after`; ``g`` adds the leak) is a line plus an exponential, so it has at most one
-    stationary point, where ``a^k = g / ((u0 - u*) eps)``. Bounding the node values by it decides
-    which pixels can fire without evaluating every node.
+    Its curved part ``c exp(-E s)`` (:func:`lowpass_at`, ``c = u0 + D / E``) has ``|f''| <= |c| E^2``,
+    and a function strays from its chord over [0, 1] by at most ``max |f''| / 8``.
     """
-    delta = (log1 - log0) / substeps
-    u0 = lp0 - log0
-    u_star = -delta / torch.expm1(eps)
-    slope = delta + leak / substeps
-    c = u0 - u_star
-    ratio = slope / (c * eps)
-    k = torch.clamp(-torch.log(ratio) / eps, min=0.0)
-    k = torch.where(ratio > 0, torch.minimum(k, substeps), 0.0)
-    return d0 - u0 + k * slope + u_star + c * torch.exp(-eps * k)
+    c = (lp0 - log0) + (log1 - log0) / frame_taus
+    return c.abs() * frame_taus.square() * 0.125
+
+
+def substep_counts(bulge: torch.Tensor, tolerance: torch.Tensor) -> torch.Tensor:
+    """Pieces per frame so that the low-pass output strays at most ``tolerance`` from them (float).
+
+    A chord over a piece of length ``h`` strays ``h^2`` times the whole frame's bound
+    (:func:`curve_bound`), so ``m = ceil(sqrt(bulge / tolerance))``. In steady motion the output lags
+    its input by a constant: no bulge, one piece is exact.
+    """
+    return torch.clamp(torch.ceil(torch.sqrt(bulge / tolerance)), 1.0, MAX_SUBSTEPS)
 
 
 def crossings(

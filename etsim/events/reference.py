@@ -13,7 +13,7 @@ import numpy as np
 
 from etsim.events.config import EventConfig
 from etsim.events.noise import NoiseSampler, draw_pixel_params, shot_noise_factor
-from etsim.events.pixel_model import CROSSING_TOLERANCE, FULL_SCALE_DN
+from etsim.events.pixel_model import CROSSING_TOLERANCE, FULL_SCALE_DN, MAX_SUBSTEPS
 from etsim.events.types import EVENT_DTYPE
 
 
@@ -50,16 +50,30 @@ class ReferenceSimulator:
         t0, self._t_us = self._t_us, t1
         dt = (t1 - t0) * 1e-6
         inten = (x * FULL_SCALE_DN + cfg.linlog_knee_dn) / (FULL_SCALE_DN + cfg.linlog_knee_dn)
-        eps = inten * dt * 2 * math.pi * cfg.cutoff_hz
+        frame_taus = inten * dt * 2 * math.pi * cfg.cutoff_hz
         events: list[tuple[int, float, bool]] = []
         for i in range(len(x)):
-            substeps = max(1, math.ceil(eps[i] / cfg.max_filter_eps))  # 1 without a low-pass
+            lp0, log0, big_e = self._lp[i], self._log[i], frame_taus[i]
+            delta = log1[i] - log0
+            if cfg.cutoff_hz > 0:
+                curved = abs(lp0 - log0 + delta / big_e)
+                tol = cfg.filter_tolerance * min(self._c_on[i], self._c_off[i])
+                substeps = min(max(1, math.ceil(big_e * math.sqrt(curved / (8 * tol)))), int(MAX_SUBSTEPS))
+            else:
+                substeps = 1
             span = (t1 - t0) / substeps
-            lp, d = self._lp[i], self._diff[i]
+            lp, d = lp0, self._diff[i]
             for k in range(1, substeps + 1):
-                target = self._log[i] + k * (log1[i] - self._log[i]) / substeps
-                gain = 1 - math.exp(-eps[i] / substeps)
-                new = lp + gain * (target - lp) if cfg.cutoff_hz > 0 else log1[i]
+                if cfg.cutoff_hz > 0:  # the exact response to the linearly interpolated input
+                    s = k / substeps
+                    new = (
+                        log0
+                        + delta * s
+                        + (lp0 - log0) * math.exp(-big_e * s)
+                        + delta * math.expm1(-big_e * s) / big_e
+                    )
+                else:
+                    new = log1[i]
                 rise = new - lp + self._leak[i] * dt / substeps
                 d = self._segment(i, d, rise, t0 + (k - 1) * span, span, t_ref, events)
                 lp = new

@@ -5,7 +5,7 @@ next render comes when the fastest pixel will have moved ``bound_px`` (ESIM's ad
 the exact motion field of :mod:`etsim.render.flow`). Writes ``events.h5`` (and ``events_right.h5``
 for a stereo rig) and ``tracking.h5`` with poses and depth at the tracking rate (the ``frames.h5``
 layout). The low-pass filter's stability does not constrain the render rate: the pixel model
-substeps it on the interpolated log intensity.
+solves it exactly between frames.
 """
 
 from __future__ import annotations
