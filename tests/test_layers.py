@@ -14,6 +14,8 @@ LAYERS = [
     {"sim"},
     {"render"},
     {"events"},
+    {"tracks"},
+    {"data"},
     {"viz"},
     {"cli"},
 ]

@@ -316,8 +316,11 @@ class EventFileWriter:
 class EventFile:
     """Read-only access to a DSEC-style events file; ``window()`` reads a time slice in O(1) via ms_to_idx."""
 
-    def __init__(self, path: Path) -> None:
-        """Open ``path``; raise EtsimError if it is missing, not HDF5 or lacks part of the layout."""
+    def __init__(self, path: Path, group: str = "/") -> None:
+        """Open the layout at ``group`` of ``path`` (the root, or e.g. ``right`` in a dataset scene file).
+
+        Raise EtsimError if the file is missing, not HDF5 or lacks part of the layout.
+        """
         self.path = Path(path)
         if not self.path.is_file():
             raise EtsimError(f"events file {self.path} does not exist")
@@ -325,18 +328,21 @@ class EventFile:
             self._f = h5py.File(self.path, "r")
         except OSError as e:
             raise EtsimError(f"events file {self.path} is not an HDF5 file ({e})") from e
+        where = f"{self.path}:{group}" if group not in ("", "/") else str(self.path)
         try:
-            f = self._f
+            if group not in ("", "/") and group not in self._f:
+                raise EtsimError(f"{self.path} has no group /{group} of events")
+            f = self._f if group in ("", "/") else self._f[group]
             for name in [*(f"events/{c}" for c in _COLUMNS), "ms_to_idx", "t_offset"]:
                 if name not in f:
-                    raise EtsimError(f"{self.path} is not an events file: dataset /{name} is missing")
+                    raise EtsimError(f"{where} is not an events file: dataset /{name} is missing")
             for name in ("width", "height", "duration_us"):
                 if name not in f.attrs:
-                    raise EtsimError(f"{self.path} is not an events file: attribute {name!r} is missing")
+                    raise EtsimError(f"{where} is not an events file: attribute {name!r} is missing")
             self._columns = {c: f[f"events/{c}"] for c in _COLUMNS}
             lengths = {c: ds.shape[0] for c, ds in self._columns.items()}
             if len(set(lengths.values())) != 1:
-                raise EtsimError(f"events file {self.path}: /events columns differ in length: {lengths}")
+                raise EtsimError(f"events file {where}: /events columns differ in length: {lengths}")
         except EtsimError:
             self._f.close()
             raise
@@ -346,7 +352,7 @@ class EventFile:
         self.height = int(f.attrs["height"])
         self.duration_us = int(f.attrs["duration_us"])
         self.t_offset_us = int(f["t_offset"][()])
-        #: The root attributes other than width, height and duration_us: the job and the caller's own.
+        #: The attributes other than width, height and duration_us: the job and the caller's own.
         self.attrs = {
             k: v.item() if isinstance(v, np.generic) else v
             for k, v in f.attrs.items()

@@ -50,6 +50,7 @@ class SimulateJob:
     min_rate_hz: float = 240.0
     max_rate_hz: float = 20000.0
     gray: bool = False  # also store the gray image at each tracking step
+    segmentation: bool = False  # also store the body id image at each tracking step
 
     def __post_init__(self) -> None:
         if not 0 < self.min_rate_hz <= self.max_rate_hz:
@@ -93,7 +94,8 @@ def simulate(
     writers, tracking = _open_outputs(scene, job, out_dir, sensors)
     report = SimulateReport()
     start = time.perf_counter()
-    with FrameStream(scene, segmentation=bool(scene.moving) or scene.has_free_bodies) as stream:
+    segmentation = job.segmentation or bool(scene.moving) or scene.has_free_bodies  # flow needs body ids
+    with FrameStream(scene, segmentation=segmentation) as stream:
         resume = _resume_point(writers, tracking)
         if resume is None:  # nothing to resume, or outputs killed between two of their checkpoints
             for w in (*writers, tracking):
@@ -136,7 +138,7 @@ def _open_outputs(
         for i, sensor in enumerate(sensors)
     ]
     attrs = {"rate": job.tracking_rate, "seed": job.seed, "scene": job.scene_name, "seconds": job.seconds}
-    fields = ("depth", "gray") if job.gray else ("depth",)
+    fields = ("depth", *(("gray",) if job.gray else ()), *(("body_id",) if job.segmentation else ()))
     return writers, FramesWriter(out_dir / TRACKING_FILE, scene, key, attrs, fields)
 
 

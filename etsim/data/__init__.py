@@ -1,0 +1,1 @@
+"""EvD-style dataset: sequence selection, files on disk, generation, torch streams."""

@@ -1,0 +1,353 @@
+"""Dataset generation: one task per scene, in parallel processes or on Ray; resumable, deterministic.
+
+Each task simulates a scene, tracks ground-truth points, selects windows by Algorithm 1 and writes
+the scene file; it depends on the config and the scene index alone. A scene is done when its
+``scenes/<id>.h5`` and the sidecar ``scenes/<id>.json`` (its manifest entries, written last) both
+exist and agree on the checksum; ``manifest.json`` is rebuilt from the sidecars of the finished
+scenes after every run, so it never lists a half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import multiprocessing
+import shutil
+import subprocess
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+import h5py
+import numpy as np
+from tqdm import tqdm
+
+import etsim
+from etsim.config import dump_yaml
+from etsim.data.config import DatasetConfig
+from etsim.data.scene_file import SequenceData, file_checksum, sequence_key, write_scene_file
+from etsim.data.selection import select_sequences
+from etsim.errors import EtsimError
+from etsim.events.config import load_event_config
+from etsim.events.simulate import EVENT_FILES, TRACKING_FILE, SimulateJob, simulate
+from etsim.files import write_text_atomic
+from etsim.geometry import invert_pose
+from etsim.render.frame import CameraView
+from etsim.scene import build_scene
+from etsim.scene.build import BuiltScene
+from etsim.scene.generate import generate_scene
+from etsim.scene.spec import SceneSpec
+from etsim.sim import SceneSim
+from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
+
+MANIFEST = "manifest.json"
+FORMAT = "etsim-evd/1"
+
+
+def code_version() -> str:
+    """The package version, with the git commit when run from a checkout."""
+    try:
+        sha = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=Path(etsim.__file__).parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        ).stdout.strip()
+    except (OSError, subprocess.TimeoutExpired):
+        sha = ""
+    return f"{etsim.__version__}+{sha}" if sha else etsim.__version__
+
+
+def scene_spec(cfg: DatasetConfig, index: int) -> SceneSpec:
+    """Scene ``index`` of the dataset: a generated spec with the dataset's camera and motion scale."""
+    kind = cfg.kinds[index % len(cfg.kinds)]
+    spec = generate_scene(_scene_seed(cfg, index), kind, name=cfg.scene_id(index))
+    camera = spec.camera.model_copy(update={"mode": cfg.camera, "width": cfg.width, "height": cfg.height})
+    traj = spec.trajectory
+    if traj.kind == "lookat":
+        s = cfg.motion_scale
+        traj = traj.model_copy(
+            update={
+                "max_speed": traj.max_speed * s,
+                "max_accel": traj.max_accel * s * s,
+                "max_angular_speed_deg": traj.max_angular_speed_deg * s,
+                "max_angular_accel_deg": traj.max_angular_accel_deg * s * s,
+            }
+        )
+    return spec.model_copy(update={"camera": camera, "trajectory": traj})
+
+
+def _scene_seed(cfg: DatasetConfig, index: int) -> int:
+    return int(np.random.SeedSequence([cfg.seed, index]).generate_state(1)[0])
+
+
+# --------------------------------------------------------------------------------------------- one scene
+
+
+def generate_one(cfg_json: str, index: int, out_dir: str) -> dict:
+    """The per-scene task (plain arguments, so it pickles for processes and Ray); returns the sidecar."""
+    cfg = DatasetConfig.model_validate_json(cfg_json)
+    out = Path(out_dir)
+    scene_id = cfg.scene_id(index)
+    spec = scene_spec(cfg, index)
+    scene = build_scene(spec)
+    work = out / "work" / scene_id
+    job = SimulateJob(
+        scene_yaml=dump_yaml(spec),
+        scene_name=scene_id,
+        seconds=cfg.seconds,
+        config=load_event_config(cfg.events),
+        seed=_scene_seed(cfg, index),
+        tracking_rate=cfg.tracking_rate,
+        bound_px=cfg.bound_px,
+        min_rate_hz=min(cfg.tracking_rate, cfg.max_render_rate_hz),
+        max_rate_hz=cfg.max_render_rate_hz,
+        gray=True,
+        segmentation=True,
+    )
+    report = simulate(scene, job, work)
+    sequences = scene_sequences(cfg, scene, work / TRACKING_FILE, _scene_seed(cfg, index))
+    path = out / "scenes" / f"{scene_id}.h5"
+    attrs = {
+        "scene": scene_id,
+        "split": cfg.split_of(index),
+        "kind": spec.kind,
+        "scene_seed": spec.seed,
+        "stereo": scene.stereo,
+        "tracking_rate": cfg.tracking_rate,
+        "scene_yaml": dump_yaml(spec),
+    }
+    events = [work / name for name in EVENT_FILES[: len(scene.camera_ids)]]
+    write_scene_file(path, events, sequences, attrs, scene.baseline if scene.stereo else None)
+    checksum = file_checksum(path)
+    sidecar = {
+        "scene": scene_id,
+        "file": f"scenes/{scene_id}.h5",
+        "split": cfg.split_of(index),
+        "kind": spec.kind,
+        "stereo": scene.stereo,
+        "checksum": checksum,
+        "n_sequences": len(sequences),
+        "renders": report.renders,
+        "events": report.events,
+        "sequences": [
+            {"key": sequence_key(k), "start": s.start, "length": s.length, "n_points": s.n_points}
+            for k, s in enumerate(sequences)
+        ],
+    }
+    write_text_atomic(out / "scenes" / f"{scene_id}.json", json.dumps(sidecar, indent=1))
+    shutil.rmtree(work, ignore_errors=True)
+    return sidecar
+
+
+def scene_sequences(
+    cfg: DatasetConfig, scene: BuiltScene, tracking_path: Path, seed: int
+) -> list[SequenceData]:
+    """Algorithm 1 over the simulated scene: candidates detected at each start step, tracked over windows.
+
+    Candidates at step ``s`` come from a generator seeded by ``(seed, s)``: the same points every time
+    a start step is looked at again.
+    """
+    with h5py.File(tracking_path, "r") as f:
+        t, K = f["t"][:], f["K"][:]
+        views = {name: f[name][:] for name in ("T_wc", "depth", "gray", "body_id")}
+        right = {name: f["right"][name][:] for name in ("T_wc", "depth")} if scene.stereo else None
+    poses = _body_poses(scene, t)
+    n_max = max(cfg.selection.lengths)
+    cache: dict[int, tuple] = {}
+
+    def view(k: int, cam: str = "left") -> CameraView:
+        src = views if cam == "left" else right
+        gray = views["gray"][k] if cam == "left" else np.zeros_like(views["gray"][k])
+        return CameraView(
+            gray=gray,
+            rgb=np.zeros((*gray.shape, 3), np.uint8),
+            depth=src["depth"][k],
+            K=K,
+            T_wc=src["T_wc"][k],
+            body_id=views["body_id"][k] if cam == "left" else None,
+        )
+
+    def tracks(s: int) -> tuple:
+        if s not in cache:
+            cache.clear()  # start steps only grow: keep one
+            v0 = view(s)
+            rng = np.random.default_rng([seed, s])
+            xy = detect_candidates(v0, cfg.candidates, rng, uniform_share=cfg.uniform_share)
+            points = BodyPoints.anchor(v0, xy, poses[s])
+            obs = [
+                observe(
+                    points,
+                    poses[k],
+                    [view(k)] + ([view(k, "right")] if scene.stereo else []),
+                    depth_tol_m=cfg.depth_tol_m,
+                    depth_tol_rel=cfg.depth_tol_rel,
+                )
+                for k in range(s, min(s + n_max, len(t)))
+            ]
+            cache[s] = (points, obs)
+        return cache[s]
+
+    def window(s: int, length: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        _, obs = tracks(s)
+        obs = obs[:length]
+        vis = np.stack([o.visible & (o.visible_right if o.visible_right is not None else True) for o in obs])
+        return np.stack([o.xy for o in obs]), vis, np.stack([o.depth for o in obs])
+
+    chosen = select_sequences(len(t), window, cfg.selection)
+    out = []
+    for seq in chosen:
+        points, obs = tracks(seq.start)
+        obs = obs[: seq.length]
+        idx = seq.points
+        ks = range(seq.start, seq.start + seq.length)
+        arrays = {
+            "trajs_2d": np.stack([o.xy[idx] for o in obs]),
+            "trajs_3d": np.stack([o.world[idx] for o in obs]),
+            "visibs": np.stack([o.visible[idx] for o in obs]),
+            "intrinsics": np.repeat(K[None], seq.length, axis=0),
+            "extrinsics": np.stack([invert_pose(views["T_wc"][k]) for k in ks]),
+            "timestamps": t[seq.start : seq.start + seq.length].copy(),
+            "depths": views["depth"][seq.start : seq.start + seq.length].astype(np.float32),
+            "ref_gray": views["gray"][seq.start].astype(np.float32),
+            "point_depth": np.stack([o.depth[idx] for o in obs]).astype(np.float32),
+            "body_ids": points.body_id[idx].astype(np.int32),
+        }
+        if scene.stereo:
+            arrays["disparity"] = np.stack([o.disparity[idx] for o in obs]).astype(np.float32)
+        out.append(SequenceData(start=seq.start, arrays=arrays))
+    return out
+
+
+def _body_poses(scene: BuiltScene, times: np.ndarray) -> list[BodyPoses]:
+    """Every body's world pose at each tracking step, from the same deterministic sim as the render."""
+    sim = SceneSim(scene)
+    poses = []
+    for t in times:
+        sim.advance_to(float(t))
+        poses.append(body_poses(sim))
+    return poses
+
+
+# --------------------------------------------------------------------------------------------- a dataset
+
+
+def finished_scenes(cfg: DatasetConfig, out: Path) -> dict[int, dict]:
+    """Scenes whose file and sidecar both exist and agree (the checksum is verified)."""
+    done = {}
+    for index in range(cfg.n_scenes):
+        sidecar = out / "scenes" / f"{cfg.scene_id(index)}.json"
+        h5 = out / "scenes" / f"{cfg.scene_id(index)}.h5"
+        if sidecar.is_file() and h5.is_file():
+            entry = json.loads(sidecar.read_text())
+            if entry.get("checksum") == file_checksum(h5):
+                done[index] = entry
+    return done
+
+
+def write_manifest(cfg: DatasetConfig, out: Path, done: dict[int, dict]) -> Path:
+    """``manifest.json`` from the finished scenes' sidecars, in scene order."""
+    scenes, sequences = {}, []
+    for index in sorted(done):
+        entry = done[index]
+        scenes[entry["scene"]] = {
+            k: entry[k] for k in ("file", "split", "kind", "stereo", "checksum", "n_sequences")
+        }
+        for s in entry["sequences"]:
+            sequences.append(
+                {
+                    "id": f"{entry['scene']}/{s['key']}",
+                    "scene": entry["scene"],
+                    "split": entry["split"],
+                    "start": s["start"],
+                    "length": s["length"],
+                    "n_points": s["n_points"],
+                    "file": entry["file"],
+                    "checksum": entry["checksum"],
+                }
+            )
+    manifest = {
+        "format": FORMAT,
+        "name": cfg.name,
+        "config": cfg.model_dump(mode="json"),
+        "code_version": code_version(),
+        "complete": len(done) == cfg.n_scenes,
+        "scenes": scenes,
+        "sequences": sequences,
+    }
+    return write_text_atomic(out / MANIFEST, json.dumps(manifest, indent=1))
+
+
+def generate_dataset(
+    cfg: DatasetConfig,
+    out: Path,
+    *,
+    workers: int = 1,
+    ray_address: str | None = None,
+    progress: bool | None = None,
+) -> Path:
+    """Generate every unfinished scene of ``cfg`` into ``out``; write the manifest; return its path."""
+    out = Path(out)
+    (out / "scenes").mkdir(parents=True, exist_ok=True)
+    _check_same_config(cfg, out)
+    done = finished_scenes(cfg, out)
+    todo = [i for i in range(cfg.n_scenes) if i not in done]
+    args = [(cfg.model_dump_json(), i, str(out)) for i in todo]
+    bar = tqdm(
+        total=cfg.n_scenes,
+        initial=len(done),
+        desc=f"dataset {cfg.name}",
+        unit="scene",
+        disable=progress is False,
+    )
+    try:
+        for sidecar in _run_tasks(args, workers, ray_address):
+            done[int(sidecar["scene"].rsplit("_", 1)[1])] = sidecar
+            bar.update()
+            bar.set_postfix(sequences=sum(d["n_sequences"] for d in done.values()))
+    finally:
+        bar.close()
+        write_manifest(cfg, out, done)
+    shutil.rmtree(out / "work", ignore_errors=True)
+    return out / MANIFEST
+
+
+def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
+    """Refuse to mix two datasets in one folder: a manifest there must come from the same config."""
+    path = out / MANIFEST
+    if path.is_file():
+        old = json.loads(path.read_text()).get("config")
+        if old != cfg.model_dump(mode="json"):
+            raise EtsimError(f"{path}: written by another dataset config; use a new --out folder")
+
+
+def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iterable[dict]:
+    """Run the per-scene tasks: on Ray, in a process pool, or in this process; yield each sidecar."""
+    if not args:
+        return
+    if ray_address is not None:
+        yield from _run_on_ray(args, ray_address)
+    elif workers > 1:
+        ctx = multiprocessing.get_context("spawn")  # each worker makes its own GL context
+        with ctx.Pool(min(workers, len(args))) as pool:
+            yield from pool.imap_unordered(_star, args)
+    else:
+        for a in args:
+            yield generate_one(*a)
+
+
+def _star(a: tuple) -> dict:
+    return generate_one(*a)
+
+
+def _run_on_ray(args: list[tuple], address: str) -> Iterable[dict]:
+    """The per-scene task as remote functions on the Ray cluster at ``address`` (``local``: start one)."""
+    try:
+        import ray
+    except ImportError as err:
+        raise EtsimError("--ray needs the ray package: pip install 'etsim[ray]'") from err
+    ray.init(address=None if address == "local" else address, ignore_reinit_error=True, log_to_driver=False)
+    task: Callable = ray.remote(generate_one)
+    pending = [task.remote(*a) for a in args]
+    while pending:
+        ready, pending = ray.wait(pending, num_returns=1)
+        yield ray.get(ready[0])

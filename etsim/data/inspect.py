@@ -1,0 +1,132 @@
+"""Reading a generated dataset as a whole: its manifest, the paper's statistics, integrity checks."""
+
+from __future__ import annotations
+
+import json
+from collections import Counter
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from etsim.data.scene_file import SceneFile, file_checksum
+from etsim.errors import EtsimError
+
+#: EvD-PointOdyssey's figures (the paper's supplementary, "Dataset Statistics").
+PAPER = {
+    "train": {"scenes": 100, "sequences": 2847},
+    "test": {"scenes": 11, "sequences": 312},
+    "lengths_pct": {30: 42, 24: 28, 16: 18, 12: 12},
+    "points_per_sequence": 18.3,
+    "displacement_px_per_frame": 4.2,
+    "depth_range_m": (1.2, 28.5),
+}
+
+
+def read_manifest(root: Path) -> dict:
+    """``root/manifest.json``, with a clear error when it is missing or not a dataset manifest."""
+    path = Path(root) / "manifest.json"
+    if not path.is_file():
+        raise EtsimError(f"{path}: no manifest: not a dataset folder (run `etsim dataset generate`)")
+    try:
+        manifest = json.loads(path.read_text())
+    except json.JSONDecodeError as err:
+        raise EtsimError(f"{path}: not valid JSON ({err})") from None
+    if not isinstance(manifest, dict) or manifest.get("format") != "etsim-evd/1":
+        raise EtsimError(f"{path}: not an etsim-evd/1 manifest")
+    return manifest
+
+
+@dataclass
+class SplitStats:
+    """What the paper reports for one split."""
+
+    scenes: int
+    sequences: int
+    lengths: Counter
+    points_mean: float
+    displacement_px: float
+    depth_range_m: tuple[float, float]
+
+
+def dataset_stats(root: Path) -> dict[str, SplitStats]:
+    """Per split: scenes, sequences, lengths, points per sequence, displacement, depth range.
+
+    Displacement is the mean step of every point between consecutive steps (all are visible inside a
+    sequence); the depth range is the mean over sequences of their point depths' min and max.
+    """
+    root = Path(root)
+    manifest = read_manifest(root)
+    out = {}
+    for split in ("train", "test"):
+        seqs = [s for s in manifest["sequences"] if s["split"] == split]
+        scenes = sorted({s["scene"] for s in seqs})
+        steps, lo, hi = [], [], []
+        for scene in scenes:
+            with SceneFile(root / manifest["scenes"][scene]["file"]) as f:
+                for s in (s for s in seqs if s["scene"] == scene):
+                    a = f.sequence(s["id"].split("/", 1)[1])
+                    steps.append(np.linalg.norm(np.diff(a["trajs_2d"], axis=0), axis=-1).ravel())
+                    lo.append(float(a["point_depth"].min()))
+                    hi.append(float(a["point_depth"].max()))
+        out[split] = SplitStats(
+            scenes=len(scenes),
+            sequences=len(seqs),
+            lengths=Counter(s["length"] for s in seqs),
+            points_mean=float(np.mean([s["n_points"] for s in seqs])) if seqs else float("nan"),
+            displacement_px=float(np.concatenate(steps).mean()) if steps else float("nan"),
+            depth_range_m=(float(np.mean(lo)), float(np.mean(hi))) if lo else (float("nan"), float("nan")),
+        )
+    return out
+
+
+def format_stats(stats: dict[str, SplitStats]) -> str:
+    """A table of our figures beside the paper's."""
+    rows = ["| | train | test | paper (train / test) |", "|---|---|---|---|"]
+    tr, te = stats["train"], stats["test"]
+    rows.append(
+        f"| scenes | {tr.scenes} | {te.scenes} | {PAPER['train']['scenes']} / {PAPER['test']['scenes']} |"
+    )
+    rows.append(
+        f"| sequences | {tr.sequences} | {te.sequences} | "
+        f"{PAPER['train']['sequences']} / {PAPER['test']['sequences']} |"
+    )
+    for length, pct in PAPER["lengths_pct"].items():
+        cells = [f"{100 * s.lengths[length] / max(s.sequences, 1):.0f} %" for s in (tr, te)]
+        rows.append(f"| {length}-step sequences | {cells[0]} | {cells[1]} | {pct} % |")
+    paper_points = PAPER["points_per_sequence"]
+    rows.append(f"| points per sequence | {tr.points_mean:.1f} | {te.points_mean:.1f} | {paper_points} |")
+    rows.append(
+        f"| displacement (px/step) | {tr.displacement_px:.2f} | {te.displacement_px:.2f} | "
+        f"{PAPER['displacement_px_per_frame']} |"
+    )
+    rng = [f"{s.depth_range_m[0]:.2f}-{s.depth_range_m[1]:.2f}" for s in (tr, te)]
+    paper = PAPER["depth_range_m"]
+    rows.append(f"| depth range (m) | {rng[0]} | {rng[1]} | {paper[0]}-{paper[1]} |")
+    return "\n".join(rows)
+
+
+def check_dataset(root: Path) -> list[str]:
+    """Every problem found: missing or changed scene files (checksum), unreadable or mis-shaped sequences."""
+    root = Path(root)
+    manifest = read_manifest(root)
+    problems = []
+    for scene, entry in manifest["scenes"].items():
+        path = root / entry["file"]
+        if not path.is_file():
+            problems.append(f"{path}: missing (scene {scene})")
+            continue
+        if file_checksum(path) != entry["checksum"]:
+            problems.append(f"{path}: checksum mismatch: truncated, corrupted or changed (scene {scene})")
+            continue
+        keys = [s["id"].split("/", 1)[1] for s in manifest["sequences"] if s["scene"] == scene]
+        try:
+            with SceneFile(path) as f:
+                for key in keys:
+                    f.sequence(key)
+                f.events("left").close()
+                if f.stereo:
+                    f.events("right").close()
+        except EtsimError as err:
+            problems.append(str(err))
+    return problems

@@ -1,0 +1,1 @@
+"""Ground-truth feature tracks: body-attached 3D points observed in rendered views."""
