@@ -19,3 +19,5 @@ test: $(VENV)/.installed
 
 bench: $(VENV)/.installed
 	$(PY) benchmarks/render.py
+	$(PY) benchmarks/events.py
+	$(PY) benchmarks/dataset.py

@@ -153,7 +153,7 @@ def test_ray_runs_the_same_task(dataset, tmp_path):
 
 def test_bad_dataset_inputs(tmp_path, capsys):
     assert main(["dataset", "stats", str(tmp_path)]) == 2
-    assert "no manifest" in capsys.readouterr().err
+    assert "no dataset manifest" in capsys.readouterr().err
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\ntrain_scenes: 1\ntest_scenes: 0\nseconds: 1\nselection: {lengths: [12, 16]}\n")
     assert main(["dataset", "generate", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2

@@ -8,7 +8,7 @@ kinds: [room, tabletop, outdoor, objects]
 camera: stereo
 width: 240
 height: 180
-seconds: 1.0
+seconds: 0.5
 tracking_rate: 240.0
 motion_scale: 12.0
 events: train

@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from etsim.data.inspect import read_manifest
+from etsim.data.manifest import MANIFEST, load_manifest
 from etsim.data.scene_file import SceneFile
 from etsim.errors import EtsimError
 from etsim.files import atomic_path
@@ -19,10 +19,10 @@ from etsim.files import atomic_path
 
 def export_anno(root: Path, sequence_id: str, out: Path) -> Path:
     """Write sequence ``sequence_id`` (``<scene>/<key>``) of the dataset at ``root`` to ``out`` (.npz)."""
-    manifest = read_manifest(root)
+    manifest = load_manifest(root)
     entry = next((s for s in manifest["sequences"] if s["id"] == sequence_id), None)
     if entry is None:
-        raise EtsimError(f"{Path(root) / 'manifest.json'}: no sequence {sequence_id!r}")
+        raise EtsimError(f"{Path(root) / MANIFEST}: no sequence {sequence_id!r}")
     with SceneFile(Path(root) / entry["file"]) as f:
         a = f.sequence(sequence_id.split("/", 1)[1])
     with atomic_path(out, suffix=".npz") as tmp:

@@ -18,11 +18,13 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+import torch
 from tqdm import tqdm
 
 import etsim
 from etsim.config import dump_yaml
 from etsim.data.config import DatasetConfig
+from etsim.data.manifest import MANIFEST, MANIFEST_FORMAT
 from etsim.data.scene_file import SequenceData, file_checksum, sequence_key, write_scene_file
 from etsim.data.selection import select_sequences
 from etsim.errors import EtsimError
@@ -37,9 +39,6 @@ from etsim.scene.generate import generate_scene
 from etsim.scene.spec import SceneSpec
 from etsim.sim import SceneSim
 from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
-
-MANIFEST = "manifest.json"
-FORMAT = "etsim-evd/1"
 
 
 def code_version() -> str:
@@ -148,39 +147,41 @@ def scene_sequences(
     a start step is looked at again.
     """
     with h5py.File(tracking_path, "r") as f:
-        t, K = f["t"][:], f["K"][:]
-        views = {name: f[name][:] for name in ("T_wc", "depth", "gray", "body_id")}
-        right = {name: f["right"][name][:] for name in ("T_wc", "depth")} if scene.stereo else None
+        return _select_and_gather(cfg, scene, f, seed)
+
+
+def _select_and_gather(cfg: DatasetConfig, scene: BuiltScene, f: h5py.File, seed: int) -> list[SequenceData]:
+    """:func:`scene_sequences` on an open tracking file (images are read step by step, not all at once)."""
+    t, K, T_wc = f["t"][:], f["K"][:], f["T_wc"][:]
+    T_wc_right = f["right"]["T_wc"][:] if scene.stereo else None
     poses = _body_poses(scene, t)
     n_max = max(cfg.selection.lengths)
     cache: dict[int, tuple] = {}
 
-    def view(k: int, cam: str = "left") -> CameraView:
-        src = views if cam == "left" else right
-        gray = views["gray"][k] if cam == "left" else np.zeros_like(views["gray"][k])
-        return CameraView(
-            gray=gray,
-            rgb=np.zeros((*gray.shape, 3), np.uint8),
-            depth=src["depth"][k],
+    def views(k: int) -> list[CameraView]:
+        left = CameraView(
+            gray=f["gray"][k],
+            rgb=np.zeros((*f["gray"].shape[1:], 3), np.uint8),
+            depth=f["depth"][k],
             K=K,
-            T_wc=src["T_wc"][k],
-            body_id=views["body_id"][k] if cam == "left" else None,
+            T_wc=T_wc[k],
+            body_id=f["body_id"][k],
         )
+        if not scene.stereo:
+            return [left]
+        depth = f["right"]["depth"][k]  # the right view serves the visibility test only
+        return [left, CameraView(gray=depth * 0, rgb=left.rgb, depth=depth, K=K, T_wc=T_wc_right[k])]
 
     def tracks(s: int) -> tuple:
         if s not in cache:
             cache.clear()  # start steps only grow: keep one
-            v0 = view(s)
+            v0 = views(s)[0]
             rng = np.random.default_rng([seed, s])
             xy = detect_candidates(v0, cfg.candidates, rng, uniform_share=cfg.uniform_share)
             points = BodyPoints.anchor(v0, xy, poses[s])
             obs = [
                 observe(
-                    points,
-                    poses[k],
-                    [view(k)] + ([view(k, "right")] if scene.stereo else []),
-                    depth_tol_m=cfg.depth_tol_m,
-                    depth_tol_rel=cfg.depth_tol_rel,
+                    points, poses[k], views(k), depth_tol_m=cfg.depth_tol_m, depth_tol_rel=cfg.depth_tol_rel
                 )
                 for k in range(s, min(s + n_max, len(t)))
             ]
@@ -193,22 +194,20 @@ def scene_sequences(
         vis = np.stack([o.visible & (o.visible_right if o.visible_right is not None else True) for o in obs])
         return np.stack([o.xy for o in obs]), vis, np.stack([o.depth for o in obs])
 
-    chosen = select_sequences(len(t), window, cfg.selection)
     out = []
-    for seq in chosen:
+    for seq in select_sequences(len(t), window, cfg.selection):
         points, obs = tracks(seq.start)
-        obs = obs[: seq.length]
-        idx = seq.points
-        ks = range(seq.start, seq.start + seq.length)
+        obs, idx = obs[: seq.length], seq.points
+        steps = slice(seq.start, seq.start + seq.length)
         arrays = {
             "trajs_2d": np.stack([o.xy[idx] for o in obs]),
             "trajs_3d": np.stack([o.world[idx] for o in obs]),
             "visibs": np.stack([o.visible[idx] for o in obs]),
             "intrinsics": np.repeat(K[None], seq.length, axis=0),
-            "extrinsics": np.stack([invert_pose(views["T_wc"][k]) for k in ks]),
-            "timestamps": t[seq.start : seq.start + seq.length].copy(),
-            "depths": views["depth"][seq.start : seq.start + seq.length].astype(np.float32),
-            "ref_gray": views["gray"][seq.start].astype(np.float32),
+            "extrinsics": np.stack([invert_pose(T) for T in T_wc[steps]]),
+            "timestamps": t[steps].copy(),
+            "depths": f["depth"][steps].astype(np.float32),
+            "ref_gray": f["gray"][seq.start].astype(np.float32),
             "point_depth": np.stack([o.depth[idx] for o in obs]).astype(np.float32),
             "body_ids": points.body_id[idx].astype(np.int32),
         }
@@ -266,7 +265,7 @@ def write_manifest(cfg: DatasetConfig, out: Path, done: dict[int, dict]) -> Path
                 }
             )
     manifest = {
-        "format": FORMAT,
+        "format": MANIFEST_FORMAT,
         "name": cfg.name,
         "config": cfg.model_dump(mode="json"),
         "code_version": code_version(),
@@ -336,6 +335,8 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
 
 
 def _star(a: tuple) -> dict:
+    """A pool worker's task: one torch thread, since the pool already uses every core."""
+    torch.set_num_threads(1)
     return generate_one(*a)
 
 

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
-import json
 from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
+from etsim.data.manifest import load_manifest
 from etsim.data.scene_file import SceneFile, file_checksum
 from etsim.errors import EtsimError
 
@@ -21,20 +21,6 @@ PAPER = {
     "displacement_px_per_frame": 4.2,
     "depth_range_m": (1.2, 28.5),
 }
-
-
-def read_manifest(root: Path) -> dict:
-    """``root/manifest.json``, with a clear error when it is missing or not a dataset manifest."""
-    path = Path(root) / "manifest.json"
-    if not path.is_file():
-        raise EtsimError(f"{path}: no manifest: not a dataset folder (run `etsim dataset generate`)")
-    try:
-        manifest = json.loads(path.read_text())
-    except json.JSONDecodeError as err:
-        raise EtsimError(f"{path}: not valid JSON ({err})") from None
-    if not isinstance(manifest, dict) or manifest.get("format") != "etsim-evd/1":
-        raise EtsimError(f"{path}: not an etsim-evd/1 manifest")
-    return manifest
 
 
 @dataclass
@@ -56,7 +42,7 @@ def dataset_stats(root: Path) -> dict[str, SplitStats]:
     sequence); the depth range is the mean over sequences of their point depths' min and max.
     """
     root = Path(root)
-    manifest = read_manifest(root)
+    manifest = load_manifest(root)
     out = {}
     for split in ("train", "test"):
         seqs = [s for s in manifest["sequences"] if s["split"] == split]
@@ -109,7 +95,7 @@ def format_stats(stats: dict[str, SplitStats]) -> str:
 def check_dataset(root: Path) -> list[str]:
     """Every problem found: missing or changed scene files (checksum), unreadable or mis-shaped sequences."""
     root = Path(root)
-    manifest = read_manifest(root)
+    manifest = load_manifest(root)
     problems = []
     for scene, entry in manifest["scenes"].items():
         path = root / entry["file"]

@@ -9,7 +9,6 @@ fork or a pickle, so ``DataLoader(num_workers > 0)`` works; :func:`collate` pads
 from __future__ import annotations
 
 import itertools
-import json
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,13 +16,12 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from etsim.data.manifest import MANIFEST, load_manifest
 from etsim.data.scene_file import SceneFile, file_checksum
 from etsim.errors import ConfigError, EtsimError
 from etsim.events.events_file import EventFile
 from etsim.events.representations import DEFAULT_REPRESENTATION, REPRESENTATIONS, represent
 
-MANIFEST = "manifest.json"
-MANIFEST_FORMAT = "etsim-evd/1"
 CAMERAS = ("auto", "left", "stereo")
 #: Depth range of the mono+depth input (DESIGN §4), metres.
 DEPTH_RANGE_M = (0.9, 50.0)
@@ -73,35 +71,6 @@ class _OpenScene:
         for f in (self.scene, self.left, self.right):
             if f is not None:
                 f.close()
-
-
-def load_manifest(root: Path) -> dict:
-    """The manifest of the dataset at ``root``, its format and sequence entries checked."""
-    path = Path(root) / MANIFEST
-    if not path.is_file():
-        raise EtsimError(f"{path}: no dataset manifest (is {root} a dataset directory?)")
-    try:
-        manifest = json.loads(path.read_text())
-    except (json.JSONDecodeError, UnicodeDecodeError) as err:
-        raise EtsimError(f"{path}: not valid JSON ({err})") from None
-    if not isinstance(manifest, dict):
-        raise EtsimError(f"{path}: must hold a JSON object, got {type(manifest).__name__}")
-    if manifest.get("format") != MANIFEST_FORMAT:
-        raise EtsimError(f"{path}: unknown format {manifest.get('format')!r}, expected {MANIFEST_FORMAT!r}")
-    scenes, sequences = manifest.get("scenes", {}), manifest.get("sequences")
-    if not isinstance(scenes, dict) or not all(isinstance(s, dict) for s in scenes.values()):
-        raise EtsimError(f"{path}: 'scenes' must map scene names to objects")
-    if not isinstance(sequences, list):
-        raise EtsimError(f"{path}: 'sequences' must be a list")
-    for i, seq in enumerate(sequences):
-        if not isinstance(seq, dict):
-            raise EtsimError(f"{path}: sequences[{i}] must be an object")
-        for name in ("id", "split", "file"):
-            if not isinstance(seq.get(name), str) or not seq[name]:
-                raise EtsimError(f"{path}: sequences[{i}] has no string {name!r}")
-        if "/" not in seq["id"]:
-            raise EtsimError(f"{path}: sequences[{i}] id {seq['id']!r} is not '<scene>/<sequence key>'")
-    return manifest
 
 
 class EvdDataset(torch.utils.data.Dataset):
