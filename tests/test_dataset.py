@@ -8,6 +8,7 @@ import shutil
 
 import numpy as np
 import pytest
+from scipy.ndimage import map_coordinates
 
 from etsim.cli.main import main
 from etsim.data import generate as gen
@@ -17,7 +18,6 @@ from etsim.data.inspect import check_dataset, dataset_stats
 from etsim.data.scene_file import SceneFile
 from etsim.errors import EtsimError
 from etsim.geometry import project, transform_points
-from etsim.tracks.ground_truth import _bilinear
 
 CI = load_dataset_config("ci")
 
@@ -57,7 +57,8 @@ def test_trajs_3d_reprojects_onto_trajs_2d_and_depth(dataset):
             xy, z = project(a["intrinsics"][k], cam)
             np.testing.assert_allclose(xy, a["trajs_2d"][k], atol=1e-3)
             np.testing.assert_allclose(z, a["point_depth"][k], atol=1e-4)
-            errors.append(np.abs(_bilinear(a["depths"][k], xy) - z))
+            rendered = map_coordinates(a["depths"][k].astype(float), [xy[:, 1], xy[:, 0]], order=1)
+            errors.append(np.abs(rendered - z))
         if f.stereo:  # rectified: disparity is fx b / z
             fx = a["intrinsics"][0, 0, 0]
             np.testing.assert_allclose(a["disparity"], fx * a["baseline"] / a["point_depth"], rtol=1e-5)

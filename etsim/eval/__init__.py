@@ -1,0 +1,1 @@
+"""Tracking evaluation: metrics, baselines, tables."""
