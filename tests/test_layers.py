@@ -16,6 +16,7 @@ LAYERS = [
     {"events"},
     {"tracks"},
     {"data"},
+    {"eval"},
     {"viz"},
     {"cli"},
 ]

@@ -21,6 +21,7 @@ from etsim.data.scene_file import SceneFile, file_checksum
 from etsim.errors import ConfigError, EtsimError
 from etsim.events.events_file import EventFile
 from etsim.events.representations import DEFAULT_REPRESENTATION, REPRESENTATIONS, represent
+from etsim.events.types import to_us
 
 CAMERAS = ("auto", "left", "stereo")
 #: Depth range of the mono+depth input (DESIGN §4), metres.
@@ -198,7 +199,7 @@ class EvdDataset(torch.utils.data.Dataset):
         """Sequence ``i`` as tensors (T steps, N points, H x W pixels).
 
         ``events`` (T, 2*bins, H, W) float32: at step k the representation of the events in
-        ``[t_{k-1}, t_k)``, ``t_k = round(timestamps[k] * 1e6)`` µs and ``t_{-1} = t_0 - (t_1 - t_0)``;
+        ``[t_{k-1}, t_k)``, ``t_k = to_us(timestamps[k])`` and ``t_{-1} = t_0 - (t_1 - t_0)``;
         ``depth`` (T, 1, H, W) normalised by :func:`normalize_depth`; ``ref_gray`` (1, H, W); ``trajs_2d``
         (T, N, 2) px; ``trajs_3d`` (T, N, 3) world and ``trajs_3d_cam`` (T, N, 3) camera frame, metres;
         ``visibs`` (T, N) bool; ``intrinsics`` (T, 3, 3); ``extrinsics`` (T, 4, 4) world-to-camera;
@@ -210,7 +211,7 @@ class EvdDataset(torch.utils.data.Dataset):
         path = opened.scene.path
         a = opened.scene.sequence(entry.key)
         T = len(a["timestamps"])
-        t_us = np.rint(a["timestamps"] * 1e6).astype(np.int64)
+        t_us = to_us(a["timestamps"])
         if T < 2 or np.any(np.diff(t_us) <= 0):
             raise EtsimError(
                 f"{path}: sequence {entry.key}: timestamps must be at least 2 and increase by >= 1 µs"

@@ -64,7 +64,12 @@ class _Tracker2D:
     _t: float | None = None
 
     def _start(
-        self, queries_xy: np.ndarray, ref_gray: np.ndarray, t0: float, sensor: Sensor, depth: np.ndarray | None
+        self,
+        queries_xy: np.ndarray,
+        ref_gray: np.ndarray,
+        t0: float,
+        sensor: Sensor,
+        depth: np.ndarray | None,
     ) -> np.ndarray:
         """Validate the ``init`` arguments, start the clock at ``t0`` and return the queries (N, 2)."""
         if not isinstance(sensor, Sensor):
@@ -144,20 +149,22 @@ class KLT(_Tracker2D):
     """OpenCV pyramidal Lucas-Kanade between the (blurred) event frames of consecutive steps.
 
     Each step's events become :func:`event_image`; every live point moves by LK's flow from the previous
-    step's frame. A point LK loses (see :func:`_lucas_kanade`) keeps its last position with confidence 0
-    for the rest of the sequence: there is no re-detection, as EKLT's ``min_corners: 0``.
+    step's frame. A point LK loses (see :func:`_lucas_kanade`; ``max_error`` in gray levels of the event
+    frame: about 2 on a clean translation, 25-65 against an empty frame) keeps its last position with
+    confidence 0 for the rest of the sequence: there is no re-detection, as EKLT's ``min_corners: 0``.
     """
 
     name = "klt"
 
     def __init__(
-        self, window: int = 21, levels: int = 3, max_error: float = 40.0, blur_sigma: float = FRAME_BLUR_SIGMA
+        self, window: int = 21, levels: int = 3, max_error: float = 20.0, blur_sigma: float = FRAME_BLUR_SIGMA
     ) -> None:
         if window < 5 or window % 2 == 0:
             raise EtsimError(f"KLT window must be an odd number of pixels >= 5, got {window}")
         if levels < 0 or max_error <= 0 or blur_sigma < 0:
             raise EtsimError(
-                f"KLT needs levels >= 0, max_error > 0, blur_sigma >= 0; got {levels}, {max_error}, {blur_sigma}"
+                f"KLT needs levels >= 0, max_error > 0 and blur_sigma >= 0, "
+                f"got {levels}, {max_error}, {blur_sigma}"
             )
         self.window, self.levels, self.max_error, self.blur_sigma = window, levels, max_error, blur_sigma
 
@@ -190,7 +197,9 @@ class KLT(_Tracker2D):
         frame = event_image(events, self._advance(t), self.blur_sigma)
         live = np.flatnonzero(self._conf > 0)
         if self._prev is not None and live.size:
-            xy, conf = _lucas_kanade(self._prev, frame, self._xy[live], self.window, self.levels, self.max_error)
+            xy, conf = _lucas_kanade(
+                self._prev, frame, self._xy[live], self.window, self.levels, self.max_error
+            )
             moved = conf > 0
             self._xy[live[moved]] = xy[moved]
             self._conf[live] = conf
@@ -339,7 +348,7 @@ def epipolar_disparity(
 
 
 class StereoMatching:
-    """Rectified-stereo 3D for a 2D tracker: per step, disparity by :func:`epipolar_disparity` on the event frames.
+    """Rectified-stereo 3D for a 2D tracker: per step, :func:`epipolar_disparity` on the event frames.
 
     Left and right event frames are :func:`event_image` of each camera's events of the step; depth is
     ``fx b / d`` (NaN where no match or ``d <= 0``). The 2D confidence is the wrapped tracker's. Needs
@@ -356,10 +365,17 @@ class StereoMatching:
         blur_sigma: float = FRAME_BLUR_SIGMA,
     ) -> None:
         if patch < 3 or patch % 2 == 0 or max_disparity < 1:
-            raise EtsimError(f"stereo needs an odd patch >= 3 and max_disparity >= 1, got {patch}, {max_disparity}")
+            raise EtsimError(
+                f"stereo needs an odd patch >= 3 and max_disparity >= 1, got {patch}, {max_disparity}"
+            )
         self.tracker = tracker
         self.name = f"{tracker.name}+stereo"
-        self.patch, self.max_disparity, self.min_score, self.blur_sigma = patch, max_disparity, min_score, blur_sigma
+        self.patch, self.max_disparity, self.min_score, self.blur_sigma = (
+            patch,
+            max_disparity,
+            min_score,
+            blur_sigma,
+        )
         self._sensor: Sensor | None = None
 
     def init(

@@ -92,7 +92,9 @@ def tracks_from_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
     rows = _check_rows("rows", rows)
     ids = rows[:, 0]
     if np.any(ids < 0) or np.any(ids != np.round(ids)):
-        raise MetricInputError(f"rows: track ids (column 0) must be non-negative integers, got {np.unique(ids)}")
+        raise MetricInputError(
+            f"rows: track ids (column 0) must be non-negative integers, got {np.unique(ids)}"
+        )
     ids = ids.astype(int)
     t, t_index = np.unique(rows[:, 1], return_inverse=True)
     n_tracks = ids.max() + 1
@@ -108,7 +110,7 @@ def tracks_from_rows(rows: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarr
 def compute_tracking_errors(
     pred_rows: np.ndarray, gt_rows: np.ndarray, thr: float, asynchronous: bool = False
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Port of DeepEvT's ``utils/track_utils.compute_tracking_errors``: per-track ``fa_rel`` and ``te`` arrays.
+    """Port of DeepEvT's ``utils/track_utils.compute_tracking_errors``: per-track ``fa_rel`` and ``te``.
 
     Same semantics (see the module docstring), one ``fa_rel`` per predicted id with two GT rows in its span
     and one ``te`` per nonzero ``fa_rel``. ``asynchronous`` holds the last prediction until the GT's end
@@ -176,7 +178,9 @@ def metrics_2d(
         raise MetricInputError(
             f"pred_xy {pred_xy.shape} and gt_xy {gt_xy.shape} must hold the same number of tracks N"
         )
-    return metrics_2d_rows(rows_from_tracks(pred_t, pred_xy), rows_from_tracks(gt_t, gt_xy, gt_visible), thresholds)
+    return metrics_2d_rows(
+        rows_from_tracks(pred_t, pred_xy), rows_from_tracks(gt_t, gt_xy, gt_visible), thresholds
+    )
 
 
 def metrics_3d(
@@ -191,7 +195,9 @@ def metrics_3d(
     gt = _check_points("gt_xyz", gt_xyz, None, 3)
     pred = _check_points("pred_xyz", pred_xyz, None, 3)
     if pred.shape != gt.shape:
-        raise MetricInputError(f"pred_xyz {pred.shape} and gt_xyz {gt.shape} must have the same shape (T, N, 3)")
+        raise MetricInputError(
+            f"pred_xyz {pred.shape} and gt_xyz {gt.shape} must have the same shape (T, N, 3)"
+        )
     errors = np.linalg.norm(gt - pred, axis=2)
     n_steps = len(errors)
     out: dict[str, float] = {}
@@ -282,7 +288,9 @@ def _check_times(name: str, t: np.ndarray, *, min_len: int) -> np.ndarray:
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
-        raise MetricInputError(f"{name}: times must increase strictly, got {t[i]} then {t[i + 1]} at index {i + 1}")
+        raise MetricInputError(
+            f"{name}: times must increase strictly, got {t[i]} then {t[i + 1]} at index {i + 1}"
+        )
     return t
 
 
@@ -312,7 +320,11 @@ def _check_points(
 def _check_rows(name: str, rows: np.ndarray) -> np.ndarray:
     rows = np.asarray(rows, dtype=float)
     if rows.ndim != 2 or rows.shape[1] != 4 or len(rows) == 0:
-        raise MetricInputError(f"{name}: expected DeepEvT rows [id, t, x, y] of shape (M>=1, 4), got {rows.shape}")
+        raise MetricInputError(
+            f"{name}: expected DeepEvT rows [id, t, x, y] of shape (M>=1, 4), got {rows.shape}"
+        )
     if not np.isfinite(rows).all():
-        raise MetricInputError(f"{name}: non-finite value in row {int(np.argwhere(~np.isfinite(rows))[0, 0])}")
+        raise MetricInputError(
+            f"{name}: non-finite value in row {int(np.argwhere(~np.isfinite(rows))[0, 0])}"
+        )
     return rows

@@ -65,7 +65,9 @@ class Sensor:
             if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
                 raise EtsimError(f"Sensor.{name} must be a positive integer, got {value!r}")
         if self.baseline is not None and not (np.isfinite(self.baseline) and self.baseline > 0):
-            raise EtsimError(f"Sensor.baseline must be a positive number of metres or None, got {self.baseline}")
+            raise EtsimError(
+                f"Sensor.baseline must be a positive number of metres or None, got {self.baseline}"
+            )
 
 
 class PointTracker(Protocol):
@@ -108,7 +110,7 @@ class PointTracker(Protocol):
 
 
 def check_queries(queries_xy: np.ndarray, sensor: Sensor) -> np.ndarray:
-    """A copy of the queries as (N, 2) float64, N >= 1, raising unless each lies inside ``[0, W-1] x [0, H-1]``."""
+    """A copy of the queries as (N, 2) float64, N >= 1; raise unless each lies in ``[0, W-1] x [0, H-1]``."""
     q = np.array(queries_xy, dtype=np.float64)  # a copy: trackers update it in place
     if q.ndim != 2 or q.shape[1] != 2 or len(q) < 1:
         raise EtsimError(f"queries_xy must have shape (N, 2) with N >= 1, got {q.shape}")
@@ -126,7 +128,9 @@ def check_image(name: str, image: np.ndarray, sensor: Sensor) -> np.ndarray:
     """``image`` as an array, raising unless its shape is the sensor's (H, W)."""
     image = np.asarray(image)
     if image.shape != (sensor.height, sensor.width):
-        raise EtsimError(f"{name} has shape {image.shape}, expected (H, W) = ({sensor.height}, {sensor.width})")
+        raise EtsimError(
+            f"{name} has shape {image.shape}, expected (H, W) = ({sensor.height}, {sensor.width})"
+        )
     return image
 
 
@@ -160,7 +164,9 @@ def run_tracker(
     timestamps = np.asarray(timestamps, dtype=np.float64)
     T = len(timestamps)
     if timestamps.ndim != 1 or T < 1 or np.any(np.diff(timestamps) <= 0):
-        raise EtsimError(f"timestamps must be a non-empty increasing (T,) array, got shape {timestamps.shape}")
+        raise EtsimError(
+            f"timestamps must be a non-empty increasing (T,) array, got shape {timestamps.shape}"
+        )
     given = {"events": events, "depths": depths, "events_right": events_right}
     for key, value in given.items():
         if value is not None and len(value) != T:

@@ -13,6 +13,7 @@ from etsim.events.config import EventConfig
 from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
 from etsim.events.simulate import camera_seeds
+from etsim.events.types import to_us
 from etsim.render.frames_file import FramesFile
 
 
@@ -74,7 +75,7 @@ def _one_camera(
                 disable=None,
             ):
                 t = float(frames.t[i])
-                writer.append(sensor.step(frames.image("gray", i), t), math.floor(t * 1e6 + 0.5))
+                writer.append(sensor.step(frames.image("gray", i), t), to_us(t))
                 if (i + 1) % checkpoint_frames == 0 and i + 1 < len(frames):
                     writer.checkpoint({**sensor.state_dict(), "next_frame": np.array(i + 1)})
             return writer.close(math.ceil(float(frames.t[-1]) * 1e6))

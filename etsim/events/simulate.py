@@ -11,7 +11,6 @@ solves it exactly between frames.
 from __future__ import annotations
 
 import json
-import math
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
@@ -24,6 +23,7 @@ from etsim.errors import ConfigError
 from etsim.events.config import EventConfig
 from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
+from etsim.events.types import to_us
 from etsim.files import partial_path
 from etsim.render.flow import max_image_speed, next_render_time
 from etsim.render.frames_file import FramesWriter
@@ -111,7 +111,7 @@ def simulate(
             for w in (*writers, tracking):
                 w.abort()
             raise
-    duration_us = round(job.seconds * 1e6)
+    duration_us = to_us(job.seconds)
     report.paths = [w.close(duration_us) for w in writers] + [tracking.close()]
     report.wall_s = time.perf_counter() - start
     return report
@@ -200,7 +200,7 @@ def _run(
                 frame = stream.render_at(t)
                 for sensor, writer, view in zip(sensors, writers, frame.views, strict=True):
                     events = sensor.step(view.gray, t)
-                    writer.append(events, math.floor(t * 1e6 + 0.5))
+                    writer.append(events, to_us(t))
                     report.events += len(events)
                 report.renders += 1
                 if t == steps[k]:

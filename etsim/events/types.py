@@ -13,3 +13,9 @@ def make_events(x: np.ndarray, y: np.ndarray, t: np.ndarray, p: np.ndarray) -> n
     out = np.empty(len(t), dtype=EVENT_DTYPE)
     out["x"], out["y"], out["t"], out["p"] = x, y, t, p
     return out
+
+
+def to_us(t_s: float | np.ndarray) -> int | np.ndarray:
+    """Seconds to the integer microseconds of event timestamps, rounding halves up as the simulator does."""
+    us = np.floor(np.asarray(t_s, dtype=np.float64) * 1e6 + 0.5).astype(np.int64)
+    return int(us) if us.ndim == 0 else us

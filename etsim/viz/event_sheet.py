@@ -10,6 +10,7 @@ import numpy as np
 
 from etsim.events.events_file import EventFile
 from etsim.events.representations import event_frame_bgr
+from etsim.events.types import to_us
 from etsim.viz.contact_sheet import depth_to_bgr, label
 
 
@@ -21,7 +22,7 @@ def event_sheet(events_path: Path, tracking_path: Path, rows: int = 4) -> np.nda
         with EventFile(events_path) as events:
             cells = []
             for k in picks:
-                t0, t1 = round(t[k - 1] * 1e6), round(t[k] * 1e6)
+                t0, t1 = to_us(t[k - 1]), to_us(t[k])
                 ev = events.window(t0, t1)
                 frame = event_frame_bgr(ev, events.height, events.width)
                 cells.append(
