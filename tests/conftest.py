@@ -88,3 +88,14 @@ ROOM_OBJECTS = [
 @pytest.fixture
 def room_objects() -> list[dict]:
     return [dict(o) for o in ROOM_OBJECTS]
+
+
+@pytest.fixture(scope="session")
+def ci_dataset(tmp_path_factory):
+    """The ``ci`` dataset config generated once per test session (two small stereo scenes)."""
+    from etsim.data.config import load_dataset_config
+    from etsim.data.generate import generate_dataset
+
+    out = tmp_path_factory.mktemp("ci_dataset")
+    generate_dataset(load_dataset_config("ci"), out, progress=False)
+    return out

@@ -22,11 +22,9 @@ from etsim.geometry import project, transform_points
 CI = load_dataset_config("ci")
 
 
-@pytest.fixture(scope="module")
-def dataset(tmp_path_factory):
-    out = tmp_path_factory.mktemp("ci")
-    generate_dataset(CI, out, progress=False)
-    return out
+@pytest.fixture
+def dataset(ci_dataset):
+    return ci_dataset
 
 
 def sequences(root):

@@ -1,0 +1,44 @@
+"""``etsim eval tracking --dataset DIR --split test --methods a,b,... --out OUT``: score trackers."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from etsim.data.manifest import load_manifest
+from etsim.eval.tables import results_table
+from etsim.eval.tracking_eval import SequenceInputs, evaluate
+from etsim.files import write_text_atomic
+from etsim.viz.contact_sheet import write_png
+from etsim.viz.track_plot import track_plot
+
+
+def add_parser(sub: argparse._SubParsersAction) -> None:
+    """Register ``eval`` and its ``tracking`` action."""
+    p = sub.add_parser("eval", help="evaluate trackers")
+    actions = p.add_subparsers(dest="action", required=True)
+    t = actions.add_parser("tracking", help="trackers on a dataset split: predictions, results, table, plots")
+    t.add_argument("--dataset", type=Path, required=True, help="a folder of `etsim dataset generate`")
+    t.add_argument("--split", default="test")
+    t.add_argument(
+        "--methods",
+        default="zero,constvel,klt,klt+depth,klt+stereo",
+        help="comma-separated: zero, constvel, klt, each also as +depth or +stereo",
+    )
+    t.add_argument("--out", type=Path, required=True)
+    t.set_defaults(run=run_tracking)
+
+
+def run_tracking(args: argparse.Namespace) -> None:
+    """Evaluate (one PNG of tracks per sequence as it goes), write table.md and print it."""
+    methods = [m.strip() for m in args.methods.split(",") if m.strip()]
+
+    def draw(seq: SequenceInputs, preds: dict[str, dict]) -> None:
+        image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
+        write_png(args.out / "plots" / f"{seq.id}.png", image)
+
+    results = evaluate(args.dataset, args.split, methods, args.out, on_sequence=draw)
+    table = results_table(results, load_manifest(args.dataset)["name"])
+    write_text_atomic(args.out / "table.md", table)
+    print(table)
+    print(f"wrote {args.out / 'results.json'}, {args.out / 'table.md'}, predictions/ and plots/")

@@ -1,0 +1,184 @@
+"""Run trackers over a dataset split and score them: predictions on disk, per-sequence and mean metrics.
+
+``results.json`` schema: ``{"methods": {NAME: {"mean": {...}, "sequences": {SEQ_ID: {...}}}}, "split":
+..., "dataset": ...}``; each ``{...}`` maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones
+only for methods that give 3D. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
+``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
+``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
+
+A 3D estimate a tracker could not make at a step (NaN: no stereo match, no depth) is scored as its last
+measured one for that point, or, before any, as the point's 2D position at the median measured depth
+of that step: a tracker is judged on what it would report, not excused for a missing value.
+"""
+
+from __future__ import annotations
+
+import itertools
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from etsim.data.manifest import load_manifest
+from etsim.data.scene_file import SceneFile
+from etsim.errors import ConfigError, EtsimError
+from etsim.eval.baselines import BASELINES
+from etsim.eval.metrics import mean_over_sequences, metrics_2d, metrics_3d, rows_from_tracks
+from etsim.eval.trackers import PointTracker, Sensor, run_tracker
+from etsim.events.types import to_us
+from etsim.files import atomic_path, write_text_atomic
+from etsim.geometry import backproject, transform_points
+
+#: Methods that need a trained model; they come with the model and training issue.
+LEARNED = ("etramamba", "transformer")
+
+
+@dataclass(frozen=True)
+class SequenceInputs:
+    """One sequence as a tracker and the metrics see it."""
+
+    id: str
+    timestamps: np.ndarray  # (T,)
+    ref_gray: np.ndarray  # (H, W)
+    depths: np.ndarray  # (T, H, W)
+    events: list[np.ndarray]  # T windows [t_{k-1}, t_k)
+    events_right: list[np.ndarray] | None
+    sensor: Sensor
+    gt_xy: np.ndarray  # (T, N, 2)
+    gt_xyz_cam: np.ndarray  # (T, N, 3)
+
+
+def method_factory(name: str):
+    """The constructor of method ``name``; learned methods are refused with what they need."""
+    if name in LEARNED:
+        raise ConfigError(f"method {name!r} needs a trained checkpoint, which this build cannot make yet")
+    if name not in BASELINES:
+        raise ConfigError(f"unknown method {name!r}; available: {', '.join(BASELINES)}")
+    return BASELINES[name]
+
+
+def load_sequence(root: Path, entry: dict) -> SequenceInputs:
+    """Read one manifest sequence entry: its arrays and its per-step event windows (both cameras)."""
+    with SceneFile(Path(root) / entry["file"]) as f:
+        a = f.sequence(entry["id"].split("/", 1)[1])
+        t_us = to_us(a["timestamps"])
+        edges = np.concatenate([[2 * t_us[0] - t_us[1]], t_us])  # the first window is one step long
+
+        def windows(camera: str) -> list[np.ndarray]:
+            with f.events(camera) as ev:
+                return [ev.window(int(t0), int(t1)) for t0, t1 in itertools.pairwise(edges)]
+
+        events = windows("left")
+        right = windows("right") if f.stereo else None
+        sensor = Sensor(
+            K=a["intrinsics"][0],
+            width=f.width,
+            height=f.height,
+            baseline=float(a["baseline"]) if f.stereo else None,
+        )
+    gt_cam = np.stack([transform_points(E, X) for E, X in zip(a["extrinsics"], a["trajs_3d"], strict=True)])
+    return SequenceInputs(
+        id=entry["id"],
+        timestamps=a["timestamps"],
+        ref_gray=a["ref_gray"],
+        depths=a["depths"],
+        events=events,
+        events_right=right,
+        sensor=sensor,
+        gt_xy=a["trajs_2d"],
+        gt_xyz_cam=gt_cam,
+    )
+
+
+def run_method(tracker: PointTracker, seq: SequenceInputs, name: str) -> dict[str, np.ndarray]:
+    """Track the sequence's first-step GT positions through all its steps."""
+    stereo = name.endswith("+stereo")
+    if stereo and seq.events_right is None:
+        raise EtsimError(f"method {name} needs stereo, but sequence {seq.id} is mono")
+    return run_tracker(
+        tracker,
+        seq.gt_xy[0],
+        seq.ref_gray,
+        seq.timestamps,
+        seq.events,
+        seq.sensor,
+        depths=seq.depths if name.endswith("+depth") else None,
+        events_right=seq.events_right if stereo else None,
+    )
+
+
+def filled_xyz(pred: dict[str, np.ndarray], K: np.ndarray) -> np.ndarray:
+    """``xyz_cam`` with each missing estimate replaced as the module docstring says."""
+    xyz = pred["xyz_cam"].copy()
+    for k in range(len(xyz)):
+        missing = ~np.isfinite(xyz[k]).all(axis=1)
+        if not missing.any():
+            continue
+        if k > 0:
+            xyz[k, missing] = xyz[k - 1, missing]
+        still = ~np.isfinite(xyz[k]).all(axis=1)
+        if still.any():
+            measured = xyz[k, ~still, 2]
+            z = float(np.median(measured)) if measured.size else 1.0
+            xyz[k, still] = backproject(K, pred["xy"][k, still], np.full(int(still.sum()), z))
+    return xyz
+
+
+def score(seq: SequenceInputs, pred: dict[str, np.ndarray]) -> dict[str, float]:
+    """2D metrics, and 3D metrics (on the steps after the first, as E-3DTrack) when the method gives 3D."""
+    out = metrics_2d(seq.timestamps, seq.gt_xy, seq.timestamps, pred["xy"])
+    if "xyz_cam" in pred:
+        out.update(metrics_3d(seq.gt_xyz_cam[1:], filled_xyz(pred, seq.sensor.K)[1:]))
+    return out
+
+
+def write_predictions(out: Path, name: str, seq: SequenceInputs, pred: dict[str, np.ndarray]) -> None:
+    """``id t x y`` text rows and an npz of everything the tracker returned."""
+    stem = out / "predictions" / name / seq.id
+    stem.parent.mkdir(parents=True, exist_ok=True)
+    rows = rows_from_tracks(seq.timestamps, pred["xy"])
+    with atomic_path(stem.with_suffix(".txt"), suffix=".txt") as tmp:
+        np.savetxt(tmp, rows, fmt=["%d", "%.9f", "%.6f", "%.6f"])
+    with atomic_path(stem.with_suffix(".npz"), suffix=".npz") as tmp:
+        np.savez_compressed(tmp, timestamps=seq.timestamps, **pred)
+
+
+def evaluate(
+    root: Path,
+    split: str,
+    methods: list[str],
+    out: Path,
+    on_sequence: Callable[[SequenceInputs, dict[str, dict]], None] | None = None,
+) -> dict:
+    """Run every method on every sequence of ``split``; write predictions and ``results.json``.
+
+    ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
+    """
+    root, out = Path(root), Path(out)
+    factories = {name: method_factory(name) for name in methods}
+    entries = [s for s in load_manifest(root)["sequences"] if s["split"] == split]
+    if not entries:
+        raise EtsimError(f"{root}: no sequences in split {split!r}")
+    per_method: dict[str, dict[str, dict]] = {name: {} for name in methods}
+    for entry in tqdm(entries, desc=f"eval {split}", unit="seq", disable=None):
+        seq = load_sequence(root, entry)
+        preds = {}
+        for name, factory in factories.items():
+            preds[name] = run_method(factory(), seq, name)
+            write_predictions(out, name, seq, preds[name])
+            per_method[name][seq.id] = score(seq, preds[name])
+        if on_sequence is not None:
+            on_sequence(seq, preds)
+    results = {
+        "dataset": str(root),
+        "split": split,
+        "methods": {
+            name: {"mean": mean_over_sequences(list(seqs.values())), "sequences": seqs}
+            for name, seqs in per_method.items()
+        },
+    }
+    write_text_atomic(out / "results.json", json.dumps(results, indent=1))
+    return results
