@@ -17,12 +17,20 @@ Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
 
 Everything is vectorised over pixels; only the few pixels that can fire in a frame (a cheap bound on
 their signal range) go through the per-event path.
+
+Speed on the CPU, where a torch call costs microseconds and full-frame passes are bound by memory: the
+full-frame work is a short chain of mostly in-place torch operations with float 0 / 1 flags for masks;
+the per-event walk, many small steps over few pixels, runs on numpy views of the same memory (the
+same IEEE float32 arithmetic, at a fraction of the cost per call); on other devices it runs in torch.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
 import math
+from dataclasses import dataclass
+from types import ModuleType
 
 import numpy as np
 import torch
@@ -32,6 +40,9 @@ from etsim.events.config import EventConfig
 from etsim.events.noise import NoiseSampler, draw_pixel_params, shot_noise_factor
 from etsim.events.types import EVENT_DTYPE
 
+#: A numpy array or a torch tensor (the walk runs on either, see :func:`crossings`).
+Array = np.ndarray | torch.Tensor
+
 #: Full scale of v2e's 8-bit intensity axis, on which its lin-log knee and ``inten01`` are defined.
 FULL_SCALE_DN = 255.0
 #: Most pieces one frame of one pixel is cut into for the low-pass (a bound on work, reached only by
@@ -39,17 +50,22 @@ FULL_SCALE_DN = 255.0
 MAX_SUBSTEPS = 8.0
 #: A crossing this close past a frame's end (in fractions of the frame) still belongs to the frame.
 CROSSING_TOLERANCE = 1e-6
+#: The cheap bounds that choose which pixels go through the exact crossing logic count a threshold as
+#: reached within this factor, so that their rounding never drops an event.
+NEAR_THRESHOLD = 1.0 - 1e-4
 
 
 def linlog(intensity: torch.Tensor, knee_dn: float) -> torch.Tensor:
     """v2e's lin-log (``lin_log``): ``ln(x)`` above the knee, the line through 0 and the knee below it."""
     x = intensity * FULL_SCALE_DN
-    return torch.where(x > knee_dn, torch.log(torch.clamp(x, min=knee_dn)), x * (math.log(knee_dn) / knee_dn))
+    bright = flag(torch.gt, x, knee_dn)  # lerp by a 0 / 1 weight is exact and faster than torch.where
+    line = x * (math.log(knee_dn) / knee_dn)
+    return torch.lerp(line, x.clamp_(min=knee_dn).log_(), bright, out=line)
 
 
 def intensity01(intensity: torch.Tensor, knee_dn: float) -> torch.Tensor:
     """v2e's ``rescale_intensity_frame``: ``(I_dn + knee) / (255 + knee)``, the low-pass bandwidth factor."""
-    return (intensity * FULL_SCALE_DN + knee_dn) / (FULL_SCALE_DN + knee_dn)
+    return (intensity * FULL_SCALE_DN).add_(knee_dn).div_(FULL_SCALE_DN + knee_dn)
 
 
 class EventSimulator:
@@ -71,12 +87,16 @@ class EventSimulator:
         self._noise = NoiseSampler(params, self.config.hot_pixel_rate_hz)
         put = self._tensor
         self._c_on, self._c_off = put(params.pos_thres), put(params.neg_thres)
+        self._neg_c_off = -self._c_off
+        self._near_on, self._near_off = self._c_on * NEAR_THRESHOLD, -self._c_off * NEAR_THRESHOLD
+        self._tolerance = torch.minimum(self._c_on, self._c_off) * self.config.filter_tolerance
         self._leak = put(params.leak_slope)
         self._diff = put(params.initial_diff)
         self._lp = self._log_prev = None  # filtered and raw log intensity of the last frame
         n = self.height * self.width
         # microseconds from the last frame's time until each pixel's dead time ends (<= 0: it is ready)
         self._ready = torch.full((n,), -1.0, dtype=torch.float32, device=self.device)
+        self._leak_dt: tuple[float, torch.Tensor | None] = (math.nan, None)
         self._t_us: float | None = None
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
@@ -98,23 +118,29 @@ class EventSimulator:
             self._lp, self._log_prev, self._t_us = log1, log1, t1_us
             return np.zeros(0, EVENT_DTYPE)
         t0_us, self._t_us = self._t_us, t1_us
-        dt = (t1_us - t0_us) * 1e-6
-        inten = intensity01(x, self.config.linlog_knee_dn)
+        dt_us = t1_us - t0_us
+        dt = dt_us * 1e-6
+        frame_taus = None  # frame length / tau
         if self.config.cutoff_hz > 0:
-            frame_taus = inten * (dt * 2 * math.pi * self.config.cutoff_hz)  # frame length / tau
-            lp_end = lowpass_at(1.0, self._lp, self._log_prev, log1, frame_taus)
-        else:
-            frame_taus, lp_end = None, log1
-        leak = self._leak * dt
-        d_end = self._diff + (lp_end - self._lp) + leak
-        active = self._may_fire(log1, leak)
-        index, t_ev, on = self._fire(active, log1, frame_taus, leak, d_end, t1_us - t0_us)
-        self._lp, self._log_prev, self._diff = lp_end, log1, d_end
-        if not self._noise.silent:
-            noise = self._noise_events(inten, t0_us, t1_us)
-            index, t_ev, on = (torch.cat([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
-        self._ready = torch.clamp(self._ready - (t1_us - t0_us), min=-1.0)  # now relative to t1
+            frame_taus = intensity01(x, self.config.linlog_knee_dn).mul_(
+                dt * 2 * math.pi * self.config.cutoff_hz
+            )
+        path = frame_path(self._lp, self._log_prev, log1, self._leak_over(dt), frame_taus)
+        d_end = (path.lp_end - self._lp).add_(self._diff).add_(path.leak)  # diff + (lp_end - lp) + leak
+        walkers = self._walkers(path, d_end)
+        index, t_ev, on = self._fire(walkers, path, d_end, dt_us)
+        self._lp, self._log_prev, self._diff = path.lp_end, log1, d_end
+        noise = None if self._noise.silent else self._noise_events(x, t0_us, t1_us)
+        if noise is not None:
+            index, t_ev, on = (np.concatenate([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
+        self._ready.sub_(dt_us).clamp_(min=-1.0)  # now relative to t1
         return self._pack(index, t_ev, on, t0_us)
+
+    def _leak_over(self, dt: float) -> torch.Tensor:
+        """Each pixel's leak over a frame of ``dt`` seconds, kept while frames come at one rate."""
+        if self._leak_dt[0] != dt:
+            self._leak_dt = (dt, self._leak * dt)
+        return self._leak_dt[1]
 
     def _check(self, gray: np.ndarray | torch.Tensor, t: float) -> torch.Tensor:
         """The frame as a flat float32 tensor on the device, after checking shape, values and time."""
@@ -135,126 +161,115 @@ class EventSimulator:
             )
         return x
 
-    def _may_fire(self, log1: torch.Tensor, leak: torch.Tensor) -> torch.Tensor:
-        """Indices of pixels that can cross a threshold this frame or owe a reset (a cheap superset).
+    def _walkers(self, path: FramePath, d_end: torch.Tensor) -> torch.Tensor:
+        """Indices of the pixels that can cross a threshold this frame or owe a reset (a cheap superset).
 
-        The filtered signal stays inside the hull of its start value and the input's two ends.
+        Two bounds on ``d`` must both reach a threshold: the hull bound (the filtered signal stays
+        inside the hull of its start value and the input's two ends) and the chord bound (``d``'s two
+        ends widened by the low-pass bulge). On 0 / 1 float flags, ``+`` is or (non-zero) and ``*`` is and.
         """
-        hi = torch.maximum(self._log_prev, log1)
-        lo = torch.minimum(self._log_prev, log1)
-        up = self._diff + torch.relu(hi - self._lp) + leak
-        down = self._diff - torch.relu(self._lp - lo)
-        margin = 1.0 - 1e-4
-        mask = (up >= self._c_on * margin) | (down <= -self._c_off * margin) | (self._ready > 0)
-        return nonzero(mask)
+        lp, diff, on, off = self._lp, self._diff, self._near_on, self._near_off
+        up = torch.maximum(path.log0, path.log1).sub_(lp).relu_().add_(diff).add_(path.leak)
+        down = torch.minimum(path.log0, path.log1)
+        down = torch.sub(diff, torch.sub(lp, down, out=down).relu_(), out=down)
+        reach_hi, reach_lo = torch.maximum(diff, d_end), torch.minimum(diff, d_end)
+        if path.bulge is not None:
+            reach_hi, reach_lo = reach_hi.add_(path.bulge), reach_lo.sub_(path.bulge)
+        hull = flag(torch.ge, up, on).add_(flag(torch.le, down, off))  # 0 / 1 / 2: > 0 is or
+        chord = flag(torch.ge, reach_hi, on).add_(flag(torch.le, reach_lo, off))
+        return nonzero(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)))
 
     def _fire(
-        self,
-        active: torch.Tensor,
-        log1: torch.Tensor,
-        frame_taus: torch.Tensor | None,
-        leak: torch.Tensor,
-        d_end: torch.Tensor,
-        dt_us: float,
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Crossings and dead time of the ``active`` pixels, piece by piece; writes back their state.
+        self, pixels: torch.Tensor, path: FramePath, d_end: torch.Tensor, dt_us: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Crossings and dead time of the walking ``pixels``, piece by piece; writes back their state.
 
-        Only pixels whose free path (no events) crosses a threshold, or that owe a reset, walk their
-        pieces: as many as their low-pass output needs to be linear within ``filter_tolerance``.
-        Event times come back in microseconds from the frame's start (float32).
+        Each pixel walks as many linear pieces as its low-pass output needs to be linear within
+        ``filter_tolerance``. Sorted by that number, the pixels still walking at piece ``j`` are a
+        prefix, and piece ``j`` of all of them goes through :func:`crossings` at once. The walk is many
+        small steps over few pixels: on the CPU it runs on numpy views of the tensors (a numpy call costs
+        a fraction of a torch one; the arithmetic is the same IEEE float32). Returns the events as
+        (pixel, microseconds from the frame's start as float32, is ON) on the host: those of pixels of
+        one piece first, by pixel, then the others piece by piece (:meth:`_pack` keeps this order among
+        events of one microsecond).
         """
-        dev = self.device
-        out = [(active[:0], torch.zeros(0, device=dev), active[:0].bool())]
-        if not active.numel():
-            return out[0]
-        lp0, d0 = self._lp[active], self._diff[active]
-        free_end = d_end[active]
-        c_on, c_off = self._c_on[active], self._c_off[active]
-        reach_hi, reach_lo = torch.maximum(d0, free_end), torch.minimum(d0, free_end)
-        if frame_taus is not None:  # a filtered path can bulge past its ends: widen by the bulge bound
-            bulge = curve_bound(lp0, self._log_prev[active], log1[active], frame_taus[active])
-            reach_hi, reach_lo = reach_hi + bulge, reach_lo - bulge
-        margin = 1.0 - 1e-4
-        hit = (reach_hi >= c_on * margin) | (reach_lo <= -c_off * margin) | (self._ready[active] > 0)
-        walk = nonzero(hit)
-        pixels = active[walk]
-        if frame_taus is None:
-            steps = torch.ones(len(walk), device=dev)
+        if not len(pixels):
+            return pixels.cpu().numpy(), np.zeros(0, np.float32), np.zeros(0, bool)
+        if path.frame_taus is None:
+            steps, still = torch.ones(len(pixels), device=self.device), [len(pixels)]
         else:
-            tolerance = torch.minimum(c_on[walk], c_off[walk]) * self.config.filter_tolerance
-            steps = substep_counts(bulge[walk], tolerance)
-        one = nonzero(steps == 1)
-        if len(one):  # one linear piece: all of them need the event logic, once
-            w, p = walk[one], pixels[one]
-            full = torch.full((len(one),), float(dt_us), device=dev)
-            d_new, ready_new, (row, t_ev, on) = crossings(
-                d0[w], self._ready[p], free_end[w] - d0[w], c_on[w], c_off[w], full * 0, full, self._t_ref
-            )
-            d_end[p], self._ready[p] = d_new, ready_new
-            out.append((p[row], t_ev, on))
-        many = nonzero(steps > 1)
-        if len(many):
-            out.extend(
-                self._walk_pieces(
-                    walk[many], pixels[many], steps[many], lp0, d0, log1, frame_taus, leak, d_end, dt_us
-                )
-            )
-        return tuple(torch.cat(cols) for cols in zip(*out, strict=True))
-
-    def _walk_pieces(
-        self,
-        walk: torch.Tensor,
-        pixels: torch.Tensor,
-        steps: torch.Tensor,
-        lp0: torch.Tensor,
-        d0: torch.Tensor,
-        log1: torch.Tensor,
-        frame_taus: torch.Tensor,
-        leak: torch.Tensor,
-        d_end: torch.Tensor,
-        dt_us: float,
-    ) -> list[tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
-        """Pixels cut into several pieces walk them in turn; per piece, only those that can fire are run."""
-        dev = self.device
-        order = torch.argsort(steps, descending=True, stable=True)  # still walking at piece j: a prefix
-        walk, pixels, steps = walk[order], pixels[order], steps[order]
-        n_max = int(steps[0])
-        k = torch.minimum(torch.arange(n_max + 1, device=dev, dtype=steps.dtype)[:, None], steps)
-        nodes = lowpass_at(k / steps, lp0[walk], self._log_prev[pixels], log1[pixels], frame_taus[pixels])
-        rise = torch.diff(nodes, dim=0) + torch.where(k[1:] > k[:-1], leak[pixels] / steps, 0.0)
-        d, ready = d0[walk], self._ready[pixels]
-        c_on, c_off, span = self._c_on[pixels], self._c_off[pixels], dt_us / steps
-        fixed = torch.stack([c_on, c_off, span])  # gathered together: one index op instead of three
-        still = torch.searchsorted(-steps, -torch.arange(n_max, device=dev, dtype=steps.dtype))  # steps > j
-        margin = 1.0 - 1e-4
+            steps = substep_counts(gather(path.bulge, pixels), gather(self._tolerance, pixels))
+            order = descending_order(steps)
+            pixels, steps = gather(pixels, order), gather(steps, order)
+            pieces = torch.arange(int(steps[0]), device=self.device, dtype=steps.dtype)
+            still = torch.searchsorted(-steps, -pieces).tolist()  # [j]: pixels of more than j pieces, first
+        d, ready, c_on, neg_c_off = (
+            gather(a, pixels) for a in (self._diff, self._ready, self._c_on, self._neg_c_off)
+        )
+        n_many = still[1] if len(still) > 1 else 0
+        rises = self._piece_rises(pixels[:n_many], steps[:n_many], still, path) if n_many else [d[:0]]
+        rises[0] = torch.cat([rises[0], gather(d_end, pixels[n_many:]) - d[n_many:]])
+        span = dt_us / steps
+        rho = self._t_ref / span
+        walk = (d, ready, c_on, neg_c_off, span, rho, pixels, *rises)
+        if self.device.type == "cpu":
+            xp, walk, quiet = np, [a.numpy() for a in walk], np.errstate(divide="ignore", invalid="ignore")
+        else:
+            xp, quiet = torch, contextlib.nullcontext()
+        d_w, ready_w, c_on, neg_c_off, span, rho, pixels_w, *rises = walk
         out = []
-        for j, n in enumerate(still.tolist()):
-            r = rise[j, :n]
-            free = d[:n] + r
-            sel = nonzero(
-                (ready[:n] > j * span[:n]) | (free >= c_on[:n] * margin) | (free <= -c_off[:n] * margin)
-            )
-            d_j, ready_j, r = d[sel], ready[sel], r[sel]
-            c_on_j, c_off_j, span_j = fixed[:, sel]
-            d[:n] = free
-            d[sel], ready[sel], (row, t_ev, on) = crossings(
-                d_j, ready_j, r, c_on_j, c_off_j, j * span_j, span_j, self._t_ref
-            )
-            out.append((pixels[sel[row]], t_ev, on))
-        d_end[pixels] = d
-        self._ready[pixels] = ready
-        return out
+        with quiet:
+            for j, (n, rise) in enumerate(zip(still, rises, strict=True)):
+                row, t_ev, on = crossings(
+                    xp, d_w[:n], ready_w[:n], rise, c_on[:n], neg_c_off[:n], span[:n], rho[:n], j, self._t_ref
+                )
+                events, cut = (pixels_w[row], t_ev, on), int((row < n_many).sum())
+                out += (
+                    [tuple(a[cut:] for a in events), tuple(a[:cut] for a in events)] if j == 0 else [events]
+                )
+        d_end.index_copy_(0, pixels, d)
+        self._ready.index_copy_(0, pixels, ready)
+        join = torch.cat if xp is torch else np.concatenate
+        return tuple(host(join(cols)) for cols in zip(*out, strict=True))
+
+    def _piece_rises(
+        self, pixels: torch.Tensor, steps: torch.Tensor, still: list[int], path: FramePath
+    ) -> list[torch.Tensor]:
+        """Rise of ``d`` over piece ``j`` of the pixels cut into several (sorted by count), for each ``j``.
+
+        Most of them have two pieces, with one node inside the frame (``s = 1/2``); the others share a
+        node matrix of as many rows as the most pieces. The leak adds evenly.
+        """
+        terms = [gather(a, pixels) for a in (path.log0, path.delta, path.u0, path.frame_taus, path.leak)]
+        n3 = still[2] if len(still) > 2 else 0  # pixels of three pieces or more
+        many = node_rises(steps[:n3], *(a[:n3] for a in terms), len(still))
+        log0, delta, u0, taus, leak = (a[n3:] for a in terms)
+        leak = leak / steps[n3:]
+        half = lowpass_at(0.5, log0, delta, u0, taus)
+        start = log0 + u0  # lowpass_at at s = 0, to the bit (but the sign of a zero)
+        end = gather(path.lp_end, pixels[n3:])
+        return [
+            torch.cat([many[0], (half - start).add_(leak)]),
+            torch.cat([many[1], (end - half).add_(leak)]),
+            *(many[j, :n] for j, n in enumerate(still[2:], 2)),
+        ]
 
     @property
     def _t_ref(self) -> float:
         return float(self.config.refractory_us)
 
     def _noise_events(
-        self, inten: torch.Tensor, t0_us: float, t1_us: float
-    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """Shot-noise and hot-pixel events of this frame that pass thinning and the dead time; they reset."""
+        self, x: torch.Tensor, t0_us: float, t1_us: float
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """Shot-noise and hot-pixel events of this frame that pass thinning and the dead time; they reset.
+
+        None when no candidate was drawn (at v2e's default rates, most frames).
+        """
         cand = self._noise.draw(self._rng, t0_us, t1_us)
-        keep = ~cand.shot | (cand.accept < shot_noise_factor(inten[self._tensor(cand.index)].cpu().numpy()))
+        if not len(cand.index):
+            return None
+        inten = intensity01(x[self._tensor(cand.index)], self.config.linlog_knee_dn).cpu().numpy()
+        keep = ~cand.shot | (cand.accept < shot_noise_factor(inten))
         order = np.lexsort((cand.t_us, cand.index))
         order = order[keep[order]]
         pixel, t_ev = cand.index[order], cand.t_us[order]
@@ -266,24 +281,19 @@ class EventSimulator:
         last[:-1] = pixel[1:] != pixel[:-1]
         self._ready[self._tensor(pixel[last])] = self._tensor((t_ev[last] + self._t_ref).astype(np.float32))
         self._diff[self._tensor(pixel)] = 0.0
-        return self._tensor(pixel), self._tensor(t_ev.astype(np.float32)), self._tensor(on)
+        return pixel, t_ev.astype(np.float32), on
 
-    def _pack(self, index: torch.Tensor, t_ev: torch.Tensor, on: torch.Tensor, t0_us: float) -> np.ndarray:
+    def _pack(self, index: np.ndarray, t_ev: np.ndarray, on: np.ndarray, t0_us: float) -> np.ndarray:
         """Sort by time (stable: a pixel's events keep their order) into the structured event array.
 
         ``t_ev`` are microseconds from ``t0_us``; timestamps round to whole microseconds.
         """
-        t_int = torch.floor(t_ev.double() + (t0_us + 0.5)).to(torch.int64)
-        if self.device.type == "cpu":
-            t_np = t_int.numpy()
-            order = stable_time_order(t_np)
-            t_np, index, on = t_np[order], index.numpy()[order], on.numpy()[order]
-        else:
-            t_int, order = torch.sort(t_int, stable=True)
-            t_np, index, on = t_int.cpu().numpy(), index[order].cpu().numpy(), on[order].cpu().numpy()
-        out = np.empty(len(t_np), dtype=EVENT_DTYPE)
-        out["x"], out["y"] = index % self.width, index // self.width
-        out["t"], out["p"] = t_np, on
+        t_int = np.floor(t_ev.astype(np.float64) + (t0_us + 0.5)).astype(np.int64)
+        order = stable_time_order(t_int)
+        index = index[order]
+        out = np.empty(len(t_int), dtype=EVENT_DTYPE)
+        out["y"], out["x"] = np.divmod(index.astype(np.int32), self.width)  # int32: twice as fast
+        out["t"], out["p"] = t_int[order], on[order]
         return out
 
     # ------------------------------------------------------------------------------------------ resume
@@ -351,34 +361,88 @@ def fire_in_turn(pixel: np.ndarray, t: np.ndarray, ready: np.ndarray, t_ref: flo
     return fired
 
 
-def lowpass_at(
-    s: float | torch.Tensor,
+@dataclass(frozen=True)
+class FramePath:
+    """One frame's signal per pixel, as flat arrays over the sensor.
+
+    The raw log intensity at both ends, the leak over the frame and the filtered log intensity at its
+    end; with the low-pass, also the terms of its solution (:func:`lowpass_at`) and the bound of its
+    bulge (:func:`curve_bound`).
+    """
+
+    log0: torch.Tensor
+    log1: torch.Tensor
+    leak: torch.Tensor
+    lp_end: torch.Tensor
+    frame_taus: torch.Tensor | None = None  # frame length / tau
+    delta: torch.Tensor | None = None  # log1 - log0
+    u0: torch.Tensor | None = None  # lp0 - log0
+    bulge: torch.Tensor | None = None
+
+
+def frame_path(
     lp0: torch.Tensor,
     log0: torch.Tensor,
     log1: torch.Tensor,
+    leak: torch.Tensor,
+    frame_taus: torch.Tensor | None,
+) -> FramePath:
+    """The :class:`FramePath` of a frame from filtered ``lp0`` and raw ``log0`` to raw ``log1``."""
+    if frame_taus is None:
+        return FramePath(log0, log1, leak, log1)
+    delta, u0 = log1 - log0, lp0 - log0
+    lp_end = lowpass_at(1.0, log0, delta, u0, frame_taus)
+    return FramePath(log0, log1, leak, lp_end, frame_taus, delta, u0, curve_bound(delta, u0, frame_taus))
+
+
+def lowpass_at(
+    s: float | torch.Tensor,
+    log0: torch.Tensor,
+    delta: torch.Tensor,
+    u0: torch.Tensor,
     frame_taus: torch.Tensor,
 ) -> torch.Tensor:
-    """The low-pass output at fraction ``s`` of a frame whose input ramps linearly from ``log0`` to ``log1``.
+    """The low-pass output at fraction ``s`` of a frame whose input ramps linearly from ``log0`` by ``delta``.
 
     The exact solution of ``dlp/dt = (L - lp) / tau`` for ``L(s) = L0 + D s`` with ``E`` = frame length /
     ``tau``: ``lp(s) = L(s) + u0 exp(-E s) + D expm1(-E s) / E``, ``u0 = lp0 - L0``. Stable for any frame
-    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact.
+    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact. At ``s = 1.0``
+    (a float) the products by one, exact, are left out.
     """
-    decay = -frame_taus * s
-    delta = log1 - log0
-    return log0 + delta * s + (lp0 - log0) * torch.exp(decay) + delta * torch.expm1(decay) / frame_taus
+    if isinstance(s, float) and s == 1.0:
+        decay, ramp = -frame_taus, delta
+    else:
+        decay, ramp = -frame_taus * s, delta * s
+    out = (log0 + ramp).add_(torch.exp(decay).mul_(u0))  # in place from here: the same operations
+    return out.add_(decay.expm1_().mul_(delta).div_(frame_taus))
 
 
-def curve_bound(
-    lp0: torch.Tensor, log0: torch.Tensor, log1: torch.Tensor, frame_taus: torch.Tensor
+def node_rises(
+    steps: torch.Tensor,
+    log0: torch.Tensor,
+    delta: torch.Tensor,
+    u0: torch.Tensor,
+    frame_taus: torch.Tensor,
+    leak: torch.Tensor,
+    n_max: int,
 ) -> torch.Tensor:
+    """Rise of ``d`` over each piece (piece, pixel) of a frame cut into ``steps`` pieces (at most ``n_max``).
+
+    The nodes are the exact low-pass output at ``k / steps`` of the frame, with ``k`` capped at ``steps``
+    (rows past a pixel's last piece are never read); the leak adds evenly.
+    """
+    k = torch.minimum(torch.arange(n_max + 1, device=steps.device, dtype=steps.dtype)[:, None], steps)
+    nodes = lowpass_at(k / steps, log0, delta, u0, frame_taus)
+    return torch.diff(nodes, dim=0) + leak / steps
+
+
+def curve_bound(delta: torch.Tensor, u0: torch.Tensor, frame_taus: torch.Tensor) -> torch.Tensor:
     """How far the low-pass output can stray from the chord between its values at the frame's ends.
 
     Its curved part ``c exp(-E s)`` (:func:`lowpass_at`, ``c = u0 + D / E``) has ``|f''| <= |c| E^2``,
     and a function strays from its chord over [0, 1] by at most ``max |f''| / 8``.
     """
-    c = (lp0 - log0) + (log1 - log0) / frame_taus
-    return c.abs() * frame_taus.square() * 0.125
+    return (delta / frame_taus).add_(u0).abs_().mul_(frame_taus.square()).mul_(0.125)
 
 
 def substep_counts(bulge: torch.Tensor, tolerance: torch.Tensor) -> torch.Tensor:
@@ -392,48 +456,100 @@ def substep_counts(bulge: torch.Tensor, tolerance: torch.Tensor) -> torch.Tensor
 
 
 def crossings(
-    d: torch.Tensor,
-    ready: torch.Tensor,
-    rise: torch.Tensor,
-    c_on: torch.Tensor,
-    c_off: torch.Tensor,
-    start: torch.Tensor,
-    span: torch.Tensor,
+    xp: ModuleType,
+    d: Array,
+    ready: Array,
+    rise: Array,
+    c_on: Array,
+    neg_c_off: Array,
+    span: Array,
+    rho: Array,
+    piece: int,
     t_ref: float,
-) -> tuple[torch.Tensor, torch.Tensor, tuple[torch.Tensor, torch.Tensor, torch.Tensor]]:
+) -> tuple[Array, Array, Array]:
     """Events of pixels whose ``d = signal - reference`` rises linearly by ``rise`` over one piece of time.
 
-    Times are microseconds from the frame's start: the piece is ``[start, start + span]``, the dead
-    time ends at ``ready``. A pixel still blind at ``start`` resets ``d`` to 0 at ``ready``. From then
-    on the first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` fires; each event blinds the pixel
-    for ``t_ref`` and resets ``d`` to 0 at its end, so events follow every ``t_ref + C / |rise|``
-    (fractions of the span below). Returns the new ``d`` and ``ready`` and (row, time, is ON) per event.
+    Times are microseconds from the frame's start: the piece is the ``piece``-th of length ``span``, the
+    dead time ends at ``ready``. A pixel still blind at the piece's start resets ``d`` to 0 at ``ready``.
+    From then on the first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` (``neg_c_off``) fires;
+    each event blinds the pixel for ``t_ref`` (``rho = t_ref / span``) and resets ``d`` to 0 at its end,
+    so events follow every ``rho + C / |rise|`` (fractions of the span below). Updates ``d`` and
+    ``ready`` in place and returns (row, time, is ON) per event. ``xp`` is numpy or torch, the module
+    of the arrays: the code is the subset of their API they share.
     """
+    start = span * piece
     rel = (ready - start) / span  # where the dead time ends, in fractions of the piece
-    tau_s = torch.clamp(rel, 0.0, 1.0)
+    tau_s = xp.clip(rel, 0.0, 1.0)
     d_s = d * (rel <= 0)  # a reset inside the piece starts d from 0
     on = rise > 0
-    level = torch.where(on, c_on, -c_off)  # the threshold ahead, signed like the rise
-    tau1 = tau_s + torch.clamp((level - d_s) / rise, min=0.0)
-    rho = t_ref / span
+    level = c_on * on + neg_c_off * ~on  # the threshold ahead, signed like the rise (where(), exactly)
+    tau1 = tau_s + xp.clip((level - d_s) / rise, 0.0, None)
     period = rho + level / rise
     rows = nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0))
-    n_rows = torch.floor((1.0 + CROSSING_TOLERANCE - tau1[rows]) / period[rows]) + 1.0
-    n = torch.zeros_like(d).index_put_((rows,), n_rows)
-    first = start[rows] + tau1[rows] * span[rows]
-    every = period[rows] * span[rows]
-    ready_new = ready.index_put((rows,), first + (n_rows - 1.0) * every + t_ref)
-    d_new = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (ready_new <= start + span)
-    counts = n_rows.long()
-    if not len(rows) or int(counts.max()) == 1:
-        return d_new, ready_new, (rows, first, on[rows])
-    rep = torch.repeat_interleave(counts)  # event -> its row in ``rows``
-    j = torch.arange(len(rep), device=d.device) - (torch.cumsum(counts, 0) - counts)[rep]
-    return d_new, ready_new, (rows[rep], first[rep] + j * every[rep], on[rows][rep])
+    tau1, period, span_r = tau1[rows], period[rows], span[rows]
+    n_rows = xp.floor((1.0 + CROSSING_TOLERANCE - tau1) / period) + 1.0
+    first = start[rows] + tau1 * span_r
+    every = period * span_r
+    ready[rows] = first + (n_rows - 1.0) * every + t_ref
+    n = xp.zeros_like(d)
+    n[rows] = n_rows
+    d[:] = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (ready <= start + span)
+    on = on[rows]
+    if not len(rows) or float(n_rows.max()) == 1.0:
+        return rows, first, on
+    rep, j = spread(n_rows)
+    return rows[rep], first[rep] + j * every[rep], on[rep]
 
 
-def nonzero(mask: torch.Tensor) -> torch.Tensor:
-    """Indices of the true entries of a 1-D mask (numpy's is several times faster on the CPU)."""
+def spread(counts: Array) -> tuple[Array, Array]:
+    """For ``counts`` (whole numbers as floats) of events per row: each event's row and number in it."""
+    if isinstance(counts, np.ndarray):
+        counts = counts.astype(np.int64)
+        rep = np.repeat(np.arange(len(counts)), counts)
+        return rep, (np.arange(len(rep)) - (np.cumsum(counts) - counts)[rep]).astype(np.float32)
+    counts = counts.long()
+    rep = torch.repeat_interleave(counts)
+    return rep, torch.arange(len(rep), device=counts.device) - (torch.cumsum(counts, 0) - counts)[rep]
+
+
+def host(a: Array) -> np.ndarray:
+    """A numpy array of ``a`` (a tensor on any device, or already numpy)."""
+    return a if isinstance(a, np.ndarray) else a.cpu().numpy()
+
+
+def flag(compare, a: torch.Tensor, b: torch.Tensor | float) -> torch.Tensor:
+    """``compare(a, b)`` (``torch.ge``, ``torch.le``, ...) as 1.0 / 0.0 in ``a``'s dtype and shape.
+
+    Comparisons that write floats run several times faster on the CPU than ones that write bools, and
+    float flags combine by arithmetic (``*`` is and; ``+`` is or, read as non-zero) with no cast.
+    """
+    return compare(a, b, out=torch.empty_like(a))
+
+
+def gather(a: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
+    """``a[index]`` for a 1-D ``a`` and integer ``index`` (``index_select``, several times faster)."""
+    return a.index_select(0, index)
+
+
+def nonzero(mask: Array) -> Array:
+    """Indices of the non-zero entries of a 1-D mask or flag, a numpy array or a tensor like ``mask``.
+
+    numpy's is several times faster than torch's on the CPU.
+    """
+    if isinstance(mask, np.ndarray):
+        return np.flatnonzero(mask)
+    mask = mask.bool()
     if mask.device.type == "cpu":
         return torch.from_numpy(np.flatnonzero(mask.numpy()))
     return torch.nonzero(mask).squeeze(1)
+
+
+def descending_order(steps: torch.Tensor) -> torch.Tensor:
+    """The stable order of piece counts (whole numbers 1 .. :data:`MAX_SUBSTEPS`) from most to fewest.
+
+    On the CPU numpy's radix sort of one byte per count is several times faster than torch's sort.
+    """
+    if steps.device.type == "cpu":
+        key = (MAX_SUBSTEPS - steps).to(torch.uint8).numpy()
+        return torch.from_numpy(np.argsort(key, kind="stable"))
+    return torch.argsort(steps, descending=True, stable=True)
