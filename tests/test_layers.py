@@ -16,7 +16,11 @@ LAYERS = [
     {"events"},
     {"tracks"},
     {"data"},
+    {"models"},
+    {"train"},
     {"eval"},
+    {"vo"},
+    {"envs"},
     {"viz"},
     {"cli"},
 ]

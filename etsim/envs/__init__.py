@@ -1,0 +1,1 @@
+"""Gymnasium environments: closed-loop event-camera visual odometry in MuJoCo scenes."""

@@ -1,0 +1,1 @@
+"""E-TraMamba and its parts: selective scan, Mamba block, tokens, refinement, heads, loss (torch only)."""

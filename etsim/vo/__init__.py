@@ -1,0 +1,1 @@
+"""Visual odometry from tracked 3D features: robust rigid alignment, pose integration, drift metrics."""
