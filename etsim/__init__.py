@@ -1,3 +1,18 @@
-"""etsim: a simulation-in-the-loop testbed for event-camera 3D feature tracking and visual odometry."""
+"""etsim: a simulation-in-the-loop testbed for event-camera 3D feature tracking and visual odometry.
+
+Importing it registers the Gymnasium environments ``etsim/EventVO-v0`` (mono+depth) and
+``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made.
+"""
+
+import gymnasium
 
 __version__ = "0.1.0"
+
+#: The registered environment ids and whether each is the stereo variant.
+ENV_IDS = {"etsim/EventVO-v0": False, "etsim/EventVOStereo-v0": True}
+
+for _env_id, _stereo in ENV_IDS.items():
+    if _env_id not in gymnasium.registry:  # importlib.reload must not warn about overriding
+        gymnasium.register(
+            id=_env_id, entry_point="etsim.envs.event_vo:EventVOEnv", kwargs={"stereo": _stereo}
+        )

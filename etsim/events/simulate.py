@@ -1,8 +1,7 @@
 """Scene -> adaptive-rate render -> events, streamed to disk without keeping frames; resumable.
 
-Renders happen at every tracking step and, between steps, as often as the image motion needs: the
-next render comes when the fastest pixel will have moved ``bound_px`` (ESIM's adaptive sampling, from
-the exact motion field of :mod:`etsim.render.flow`). Writes ``events.h5`` (and ``events_right.h5``
+Renders happen at every tracking step and, between steps, as often as the image motion needs
+(:class:`etsim.events.stream.EventStream`). Writes ``events.h5`` (and ``events_right.h5``
 for a stereo rig) and ``tracking.h5`` with poses and depth at the tracking rate (the ``frames.h5``
 layout). The low-pass filter's stability does not constrain the render rate: the pixel model
 solves it exactly between frames.
@@ -23,9 +22,9 @@ from etsim.errors import ConfigError
 from etsim.events.config import EventConfig
 from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
+from etsim.events.stream import EventStream
 from etsim.events.types import to_us
 from etsim.files import partial_path
-from etsim.render.flow import max_image_speed, next_render_time
 from etsim.render.frames_file import FramesWriter
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
@@ -189,39 +188,27 @@ def _run(
     report: SimulateReport,
 ) -> None:
     """The render -> events loop from time ``t`` with ``k`` tracking steps already written."""
-    resumed = k > 0
+    ticks = EventStream(
+        stream, sensors, bound_px=job.bound_px, min_rate_hz=job.min_rate_hz, max_rate_hz=job.max_rate_hz
+    )
+    if k > 0:  # the checkpointed tick was rendered and fed already: only the next time is needed
+        ticks.start(t, feed=False)
     batch = []
     bar = tqdm(total=len(steps), initial=k, desc=f"simulate {job.scene_name}", unit="step", disable=None)
     with bar:
         while k < len(steps):
-            if resumed:  # the checkpointed tick was rendered and fed already: only the next time is needed
-                frame, resumed = stream.render_at(t), False
-            else:
-                frame = stream.render_at(t)
-                for sensor, writer, view in zip(sensors, writers, frame.views, strict=True):
-                    events = sensor.step(view.gray, t)
-                    writer.append(events, to_us(t))
+            for tick in [ticks.start(t)] if k == 0 else ticks.until(float(steps[k])):
+                for writer, events in zip(writers, tick.events, strict=True):
+                    writer.append(events, to_us(tick.t))
                     report.events += len(events)
                 report.renders += 1
-                if t == steps[k]:
-                    batch.append(frame)
-                    k += 1
-                    bar.update()
-                    if k % checkpoint_steps == 0 and k < len(steps):
-                        ckpt += 1
-                        _checkpoint(stream, sensors, writers, tracking, batch, t, k, ckpt)
-                        batch = []
-                if k == len(steps):
-                    break
-            speed = max_image_speed(frame, stream.sim)
-            t = next_render_time(
-                t,
-                speed,
-                bound_px=job.bound_px,
-                min_dt=1.0 / job.max_rate_hz,
-                max_dt=1.0 / job.min_rate_hz,
-                t_stop=float(steps[k]),
-            )
+            batch.append(tick.frame)
+            k += 1
+            bar.update()
+            if k % checkpoint_steps == 0 and k < len(steps):
+                ckpt += 1
+                _checkpoint(stream, sensors, writers, tracking, batch, tick.t, k, ckpt)
+                batch = []
         tracking.append(batch)
 
 

@@ -31,7 +31,7 @@ BodyTwist = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 def _rig_camera_twists(sim: SceneSim) -> list[tuple[np.ndarray, np.ndarray]]:
     """World-frame ``(v, w)`` of every rig camera's optical centre, from one evaluation of the rig twist."""
-    v, w = sim.scene.trajectory.twist(sim.time)
+    v, w = sim.rig_trajectory.twist(sim.time)
     c0 = sim.camera_pose(0)[:3, 3]
     offsets = [sim.camera_pose(i)[:3, 3] - c0 for i in range(len(sim.scene.camera_ids))]
     return [(v + np.cross(w, r), w) for r in offsets]

@@ -8,6 +8,7 @@ import numpy as np
 from etsim.errors import EtsimError
 from etsim.geometry import MJ_TO_CV, make_pose, matrix_to_quat_wxyz, quat_wxyz_to_matrix
 from etsim.scene.build import BuiltScene
+from etsim.scene.trajectory import Trajectory
 
 
 class SceneSim:
@@ -16,13 +17,15 @@ class SceneSim:
     Mocap bodies (the rig, objects on paths) are placed at their exact pose for the requested time.
     Free bodies are integrated with the model's fixed timestep up to the last step not after that
     time, so their state lags the clock by less than one timestep (the renderer and the ground truth
-    read the same ``MjData``, so they never disagree).
+    read the same ``MjData``, so they never disagree). The rig follows the scene's trajectory unless a
+    controller gives it another one (:meth:`drive_rig`).
     """
 
     def __init__(self, scene: BuiltScene) -> None:
         self.scene = scene
         self.model = scene.model
         self.data = mujoco.MjData(self.model)
+        self.rig_trajectory: Trajectory = scene.trajectory
         self.reset()
 
     @property
@@ -31,8 +34,9 @@ class SceneSim:
         return self._t
 
     def reset(self) -> None:
-        """Return to t = 0 with every free body at its initial state and velocity."""
+        """Return to t = 0 with every free body at its initial state and the rig on the scene's trajectory."""
         mujoco.mj_resetData(self.model, self.data)
+        self.rig_trajectory = self.scene.trajectory
         for obj in self.scene.spec.objects:
             motion = obj.motion
             if motion.kind == "free":
@@ -57,6 +61,15 @@ class SceneSim:
                 mujoco.mj_step(self.model, self.data)
         self._settle(t)
 
+    def drive_rig(self, trajectory: Trajectory) -> None:
+        """Move the rig along ``trajectory`` from the current time on (a controller's command).
+
+        Its pose now should be the rig's present pose, or the rig jumps; the renderer's pacing reads its
+        twist (:func:`etsim.render.flow.camera_twist`).
+        """
+        self.rig_trajectory = trajectory
+        self._settle(self._t)
+
     def _settle(self, t: float) -> None:
         """Set the clock to ``t``, place the kinematic bodies there and update poses and cameras."""
         self._t = float(t)
@@ -66,7 +79,7 @@ class SceneSim:
 
     def _place_kinematic(self, t: float) -> None:
         """Set every mocap body (rig included) to its trajectory pose at ``t``."""
-        self._set_mocap(self.scene.rig_mocap_id, self.scene.trajectory.pose(t))
+        self._set_mocap(self.scene.rig_mocap_id, self.rig_trajectory.pose(t))
         for body in self.scene.moving:
             self._set_mocap(body.mocap_id, body.trajectory.pose(t))
 
