@@ -5,10 +5,19 @@ from __future__ import annotations
 import argparse
 import sys
 
-from etsim.cli import dataset_cmd, demo_cmd, eval_cmd, events_cmd, render_cmd, scene_cmd, simulate_cmd
+from etsim.cli import (
+    dataset_cmd,
+    demo_cmd,
+    eval_cmd,
+    events_cmd,
+    render_cmd,
+    scene_cmd,
+    simulate_cmd,
+    train_cmd,
+)
 from etsim.errors import EtsimError
 
-_COMMANDS = (scene_cmd, render_cmd, events_cmd, simulate_cmd, dataset_cmd, eval_cmd, demo_cmd)
+_COMMANDS = (scene_cmd, render_cmd, events_cmd, simulate_cmd, dataset_cmd, train_cmd, eval_cmd, demo_cmd)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -84,6 +84,18 @@ class Mamba(nn.Module):
 
     def forward(self, h: Tensor) -> Tensor:
         """Mix along L: h (B, L, d_model) -> (B, L, d_model)."""
+        u, delta, A, B, C, D, z, delta_bias = self.scan_args(h)
+        y = selective_scan(
+            u, delta, A, B, C, D, z=z, delta_bias=delta_bias, delta_softplus=True, backend=self.backend
+        )
+        return self.output(y)
+
+    def scan_args(self, h: Tensor) -> tuple[Tensor, ...]:
+        """The selective scan's (u, delta, A, B, C, D, z, delta_bias) for input h (B, L, d_model).
+
+        Split out of :meth:`forward` so that several blocks' scans can run as one call (see
+        :func:`bidirectional`); the scan takes ``delta_softplus=True``.
+        """
         if h.dim() != 3 or h.shape[-1] != self.d_model:
             raise EtsimError(f"Mamba input must be (B, L, d_model={self.d_model}), got {tuple(h.shape)}")
         seqlen = h.shape[1]
@@ -91,18 +103,12 @@ class Mamba(nn.Module):
         x = F.silu(self.conv1d(x)[..., :seqlen])
         dt, B, C = self.x_proj(x.transpose(1, 2)).split([self.dt_rank, self.d_state, self.d_state], dim=-1)
         delta = F.linear(dt, self.dt_proj.weight).transpose(1, 2)  # (B, Di, L); bias goes in the scan
-        y = selective_scan(
-            x,
-            delta,
-            -torch.exp(_at_least_fp32(self.A_log)),
-            B.transpose(1, 2),  # (B, N, L)
-            C.transpose(1, 2),
-            _at_least_fp32(self.D),
-            z=z,
-            delta_bias=_at_least_fp32(self.dt_proj.bias),
-            delta_softplus=True,
-            backend=self.backend,
-        )
+        A = -torch.exp(_at_least_fp32(self.A_log))
+        D, bias = _at_least_fp32(self.D), _at_least_fp32(self.dt_proj.bias)
+        return x, delta, A, B.transpose(1, 2), C.transpose(1, 2), D, z, bias  # B, C: (B, N, L)
+
+    def output(self, y: Tensor) -> Tensor:
+        """The block output (B, L, d_model) of scan output y (B, Di, L)."""
         return self.out_proj(y.transpose(1, 2))
 
     def allocate_state(
@@ -139,6 +145,32 @@ class Mamba(nn.Module):
         ssm = state.ssm * dA + (delta * x).unsqueeze(-1) * B.unsqueeze(1)
         y = (ssm @ C.unsqueeze(-1)).squeeze(-1) + self.D * x
         return self.out_proj(y * F.silu(z)), MambaState(conv=conv, ssm=ssm)
+
+
+def bidirectional(forward: Mamba, backward: Mamba, h: Tensor) -> tuple[Tensor, Tensor]:
+    """``(forward(h), backward(h.flip(1)).flip(1))`` with both scans in one grouped call (Vim / VMamba style).
+
+    The two blocks keep their own parameters; their scan inputs are stacked along channels, with B and C
+    as two groups, which halves the scan's loop over L. Returns both outputs (B, L, d_model).
+    """
+    if forward.backend != backward.backend or forward.d_inner != backward.d_inner:
+        raise EtsimError("bidirectional needs two Mamba blocks of the same width and scan backend")
+    u_f, dt_f, A_f, B_f, C_f, D_f, z_f, bias_f = forward.scan_args(h)
+    u_b, dt_b, A_b, B_b, C_b, D_b, z_b, bias_b = backward.scan_args(h.flip(1))
+    y = selective_scan(
+        torch.cat([u_f, u_b], dim=1),  # (B, 2 Di, L)
+        torch.cat([dt_f, dt_b], dim=1),
+        torch.cat([A_f, A_b]),
+        torch.stack([B_f, B_b], dim=1),  # (B, 2, N, L): one group per direction
+        torch.stack([C_f, C_b], dim=1),
+        torch.cat([D_f, D_b]),
+        z=torch.cat([z_f, z_b], dim=1),
+        delta_bias=torch.cat([bias_f, bias_b]),
+        delta_softplus=True,
+        backend=forward.backend,
+    )
+    y_f, y_b = y.chunk(2, dim=1)
+    return forward.output(y_f), backward.output(y_b).flip(1)
 
 
 class ResidualMamba(nn.Module):

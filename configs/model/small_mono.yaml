@@ -1,0 +1,19 @@
+# CPU-sized E-TraMamba mono+depth: the paper's structure (tokens, 2 groups of 4 directional Mamba modules,
+# heads, K = 2, window 12) with narrower layers and a strided patch CNN, so it trains on 2 CPU cores.
+mode: mono_depth
+backbone: mamba
+d_model: 64
+d_state: 8
+d_conv: 4
+expand: 2
+groups: 2
+iterations: 2
+window: 12
+patch_size: 31
+cnn_channels: [16, 32, 64]
+cnn_strides: [2, 2, 2]
+corr_hidden: 64
+pos_hidden: 64
+fusion_hidden: 128
+head_hidden: 64
+affine_hidden: 32

@@ -1,0 +1,273 @@
+"""E-TraMamba as a streaming :class:`~etsim.eval.trackers.PointTracker`: sliding windows over the steps.
+
+Window ``k`` covers steps ``[k s, k s + w)`` (``w`` the model's window, ``s = w / 2`` its stride); the
+model runs when a window's last step arrives, and also on the partial window ``[0, s)`` so the first
+refinement comes ``s`` steps after the queries, not ``w``. A window's first half starts from the previous
+window's refined estimates, its second half from a cubic-spline extrapolation of them (scipy), as the
+paper's inference does. ``step`` returns, for the current step, the refined estimate when a window ends
+there and the extrapolation otherwise; :meth:`LearnedTracker.track` runs a whole sequence offline
+through the same code and returns every step's estimate from the last window that covered it (the
+sequence's tail included).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import torch
+
+from etsim.data.torch_dataset import normalize_depth
+from etsim.errors import EtsimError
+from etsim.eval.baselines import epipolar_disparity, event_image
+from etsim.eval.trackers import Sensor, TrackStep, check_image, check_queries, check_step_time
+from etsim.events.representations import DEFAULT_REPRESENTATION, represent
+from etsim.events.types import to_us
+from etsim.models.etramamba import ETraMamba, WindowInputs
+from etsim.train.windows import extrapolate_half
+
+#: Disparity assumed for queries the initial stereo match misses when no query matched: a point 2 m away.
+FALLBACK_DEPTH_M = 2.0
+
+
+class LearnedTracker:
+    """The streaming E-TraMamba tracker (mono+depth or stereo, per the model's config)."""
+
+    def __init__(self, model: ETraMamba, name: str = "etramamba", device: str | torch.device = "cpu"):
+        self.model, self.name = model.eval(), name
+        self.cfg = model.cfg
+        self.device = torch.device(device)
+        self.model.to(self.device)
+        self.window, self.stride = self.cfg.window, self.cfg.window // 2
+        self._sensor: Sensor | None = None
+        self._t: float | None = None
+
+    def init(
+        self,
+        queries_xy: np.ndarray,
+        ref_gray: np.ndarray,
+        t0: float,
+        sensor: Sensor,
+        *,
+        depth: np.ndarray | None = None,
+        events: np.ndarray | None = None,
+        events_right: np.ndarray | None = None,
+    ) -> TrackStep:
+        """Start at ``t0`` with the queries; needs ``depth`` (mono+depth) or both event windows (stereo)."""
+        if not isinstance(sensor, Sensor):
+            raise EtsimError(f"{self.name}: sensor must be a Sensor, got {type(sensor).__name__}")
+        q = check_queries(queries_xy, sensor)
+        gray = check_image("ref_gray", ref_gray, sensor).astype(np.float32)
+        if events is None:
+            raise EtsimError(f"{self.name}: init needs the events of the window that ends at t0")
+        if self.cfg.stereo:
+            if sensor.baseline is None or events_right is None:
+                raise EtsimError(f"{self.name}: the stereo model needs Sensor.baseline and events_right")
+        elif depth is None:
+            raise EtsimError(f"{self.name}: the mono+depth model needs a depth map at every step")
+        self._sensor, self._t = sensor, float(t0)
+        self._q, self._gray = q, gray
+        self._times, self._raw = [float(t0)], [(events, events_right)]
+        self._frames: list[torch.Tensor] = []  # per step: (C, H, W) model input channels (left [+ depth])
+        self._right: list[torch.Tensor] = []
+        self._depths = [self._depth(depth)] if not self.cfg.stereo else []
+        n = len(q)
+        self._xy = [q.copy()]  # per step: the latest estimate (N, 2)
+        self._z = [self._initial_disparity(events, events_right) if self.cfg.stereo else np.full(n, np.nan)]
+        self._logit = [np.zeros(n)]
+        self._refined = 0  # steps [0, refined) hold refined estimates
+        return self._state(0)
+
+    def step(
+        self,
+        events: np.ndarray,
+        t: float,
+        *,
+        depth: np.ndarray | None = None,
+        events_right: np.ndarray | None = None,
+    ) -> TrackStep:
+        """Add one step; refine when a window ends here; return this step's estimate."""
+        t = check_step_time(self.name, self._t, t)
+        if self.cfg.stereo and events_right is None:
+            raise EtsimError(f"{self.name}: step() needs events_right (stereo model)")
+        if not self.cfg.stereo:
+            if depth is None:
+                raise EtsimError(f"{self.name}: step() needs the depth map (mono+depth model)")
+            self._depths.append(self._depth(depth))
+        self._t = t
+        self._times.append(t)
+        self._raw.append((events, events_right))
+        k = len(self._times) - 1
+        self._extend(k)
+        if k + 1 == self.stride or (k + 1 >= self.window and (k + 1 - self.window) % self.stride == 0):
+            self._run(max(0, k + 1 - self.window), k + 1)
+        return self._state(k)
+
+    def track(
+        self,
+        queries_xy: np.ndarray,
+        ref_gray: np.ndarray,
+        timestamps: np.ndarray,
+        events: list[np.ndarray],
+        sensor: Sensor,
+        *,
+        depths: np.ndarray | None = None,
+        events_right: list[np.ndarray] | None = None,
+    ) -> dict[str, np.ndarray]:
+        """Offline over a sequence (arguments as in :func:`~etsim.eval.trackers.run_tracker`); all refined."""
+        T = len(timestamps)
+        right = (lambda k: events_right[k]) if events_right is not None else (lambda k: None)
+        dmap = (lambda k: depths[k]) if depths is not None else (lambda k: None)
+        self.init(
+            queries_xy,
+            ref_gray,
+            float(timestamps[0]),
+            sensor,
+            depth=dmap(0),
+            events=events[0],
+            events_right=right(0),
+        )
+        for k in range(1, T):
+            self.step(events[k], float(timestamps[k]), depth=dmap(k), events_right=right(k))
+        if self._refined < T:  # the tail after the last full window
+            self._run(max(0, T - self.window), T)
+        states = [self._state(k) for k in range(T)]
+        out = {"xy": np.stack([s.xy for s in states]), "confidence": np.stack([s.confidence for s in states])}
+        for key in ("depth", "disparity", "xyz_cam"):
+            if getattr(states[0], key) is not None:
+                out[key] = np.stack([getattr(s, key) for s in states])
+        return out
+
+    # -- internals ---------------------------------------------------------------------------------
+
+    def _depth(self, depth: np.ndarray) -> np.ndarray:
+        """A validated depth map (H, W) in metres."""
+        return check_image("depth", depth, self._sensor).astype(np.float32)
+
+    def _initial_disparity(self, events: np.ndarray, events_right: np.ndarray) -> np.ndarray:
+        """Disparities of the queries by NCC on the event frames at t0; misses take the others' median."""
+        s = self._sensor
+        d = epipolar_disparity(
+            event_image(events, s),
+            event_image(events_right, s),
+            self._q,
+            21,
+            int(self.cfg.disparity_max_px),
+            0.5,
+        )
+        ok = np.isfinite(d) & (d > 0)
+        fallback = float(np.median(d[ok])) if ok.any() else s.K[0, 0] * s.baseline / FALLBACK_DEPTH_M
+        return np.where(ok, d, fallback)
+
+    def _extend(self, k: int) -> None:
+        """Initial estimates for new step ``k``: extrapolated from the refined ones (constant before any)."""
+        if self._refined == 0:
+            xy, z = self._xy[-1], self._z[-1]
+        else:
+            lo = max(0, self._refined - self.stride)
+            span = k - lo + 1
+            xy = extrapolate_half(np.stack(self._xy[lo : self._refined]), span)[-1]
+            z = extrapolate_half(np.stack(self._z[lo : self._refined])[..., None], span)[-1, :, 0]
+        self._xy.append(xy)
+        self._z.append(z)
+        self._logit.append(self._logit[-1].copy())
+
+    def _channels(self, k: int) -> None:
+        """Build the model inputs of every step up to ``k`` (step 0's window reuses step 1's length)."""
+        s = self._sensor
+        while len(self._frames) <= k:
+            j = len(self._frames)
+            t = np.asarray(self._times)
+            t1 = to_us(t[j])
+            t0 = to_us(t[j - 1]) if j > 0 else 2 * to_us(t[0]) - to_us(t[1]) if len(t) > 1 else t1 - 1
+            left, right = self._raw[j]
+            ev = represent(
+                DEFAULT_REPRESENTATION,
+                left,
+                int(t0),
+                int(t1),
+                s.height,
+                s.width,
+                self.cfg.event_channels // 2,
+            )
+            frame = torch.from_numpy(ev)
+            if not self.cfg.stereo:
+                frame = torch.cat([frame, torch.from_numpy(normalize_depth(self._depths[j]))[None]])
+            self._frames.append(frame)
+            if self.cfg.stereo:
+                er = represent(
+                    DEFAULT_REPRESENTATION,
+                    right,
+                    int(t0),
+                    int(t1),
+                    s.height,
+                    s.width,
+                    self.cfg.event_channels // 2,
+                )
+                self._right.append(torch.from_numpy(er))
+            self._raw[j] = (None, None)  # the raw events are no longer needed
+
+    @torch.no_grad()
+    def _run(self, lo: int, hi: int) -> None:
+        """Refine steps ``[lo, hi)`` with one model call and store the results."""
+        self._channels(hi - 1)
+        s, dev, C = self._sensor, self.device, self.cfg.event_channels
+        frames = torch.stack(self._frames[lo:hi])[None].to(dev)
+        K = torch.as_tensor(s.K, dtype=torch.float32, device=dev)[None]
+        inp = WindowInputs(
+            events=frames[:, :, :C],
+            depth=None if self.cfg.stereo else frames[:, :, C:],
+            ref_gray=torch.from_numpy(self._gray)[None, None].to(dev),
+            queries=torch.as_tensor(self._q, dtype=torch.float32, device=dev)[None],
+            xy=torch.as_tensor(np.stack(self._xy[lo:hi]), dtype=torch.float32, device=dev)[None],
+            intrinsics=K,
+            confidence=torch.as_tensor(np.stack(self._logit[lo:hi]), dtype=torch.float32, device=dev)[None],
+        )
+        if self.cfg.stereo:
+            inp.events_right = torch.stack(self._right[lo:hi])[None].to(dev)
+            inp.disparity = torch.as_tensor(np.stack(self._z[lo:hi]), dtype=torch.float32, device=dev)[None]
+            inp.baseline = torch.tensor([s.baseline], dtype=torch.float32, device=dev)
+        pred = self.model(inp)[-1]
+        xy = pred.xy[0].double().cpu().numpy()
+        z = (pred.disparity if self.cfg.stereo else pred.depth)[0].double().cpu().numpy()
+        logit = pred.confidence[0].double().cpu().numpy()
+        for i, k in enumerate(range(lo, hi)):
+            self._xy[k], self._z[k], self._logit[k] = xy[i], z[i], logit[i]
+        self._refined = hi
+        for j in range(max(0, hi - self.window)):  # inputs no later window reaches (the tail's included)
+            self._frames[j] = None
+            if self.cfg.stereo:
+                self._right[j] = None
+
+    def _state(self, k: int) -> TrackStep:
+        """The TrackStep of step ``k`` from the stored estimates."""
+        s = self._sensor
+        xy, z = self._xy[k], self._z[k]
+        conf = 1.0 / (1.0 + np.exp(-self._logit[k]))
+        if self.cfg.stereo:
+            disparity = z
+            depth = s.K[0, 0] * s.baseline / np.maximum(disparity, 0.5)
+        else:
+            disparity = None
+            depth = z if k < self._refined else _bilinear_depth(self._depths[k], xy, self.cfg.depth_range_m)
+        x = (xy[:, 0] - s.K[0, 2]) / s.K[0, 0] * depth
+        y = (xy[:, 1] - s.K[1, 2]) / s.K[1, 1] * depth
+        return TrackStep(
+            xy=xy.copy(),
+            confidence=conf,
+            depth=depth,
+            disparity=disparity,
+            xyz_cam=np.stack([x, y, depth], axis=1),
+        )
+
+
+def _bilinear_depth(depth: np.ndarray, xy: np.ndarray, clip: tuple[float, float]) -> np.ndarray:
+    """Depth (N,) read bilinearly at ``xy`` (clamped to the image), clipped to the model's range."""
+    H, W = depth.shape
+    x = np.clip(xy[:, 0], 0, W - 1)
+    y = np.clip(xy[:, 1], 0, H - 1)
+    x0 = np.minimum(np.floor(x).astype(int), W - 2)
+    y0 = np.minimum(np.floor(y).astype(int), H - 2)
+    fx, fy = x - x0, y - y0
+    d = depth.astype(np.float64)
+    top = d[y0, x0] * (1 - fx) + d[y0, x0 + 1] * fx
+    bottom = d[y0 + 1, x0] * (1 - fx) + d[y0 + 1, x0 + 1] * fx
+    return np.clip(top * (1 - fy) + bottom * fy, *clip)

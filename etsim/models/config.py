@@ -1,0 +1,106 @@
+"""The model configuration: every layer size of the paper's supplementary, and the CPU-sized variant."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import pydantic
+
+from etsim.config import StrictModel, load_yaml_model
+from etsim.errors import ConfigError
+from etsim.resources import data_dir
+
+#: The configurations shipped in ``configs/model/``.
+PRESETS = ("paper_mono", "paper_stereo", "small_mono", "small_stereo")
+
+
+class ModelConfig(StrictModel):
+    """E-TraMamba's hyper-parameters; the defaults are the paper's mono+depth model (supplementary §A)."""
+
+    mode: Literal["mono_depth", "stereo"] = pydantic.Field(
+        "mono_depth", description="mono_depth: events + a depth map; stereo: left and right events"
+    )
+    backbone: Literal["mamba", "transformer"] = pydantic.Field(
+        "mamba", description="refinement modules: 4-directional Mamba, or time + point attention (ablation)"
+    )
+    d_model: int = pydantic.Field(256, ge=8, description="token width d")
+    d_state: int = pydantic.Field(32, ge=1, le=256, description="Mamba state size N")
+    d_conv: int = pydantic.Field(4, ge=1, description="Mamba causal convolution width")
+    expand: int = pydantic.Field(2, ge=1, description="Mamba inner width = expand * d_model")
+    attention_heads: int = pydantic.Field(8, ge=1, description="heads of the Transformer backbone")
+    groups: int = pydantic.Field(2, ge=1, description="refinement groups of four directional modules")
+    iterations: int = pydantic.Field(2, ge=1, description="iterative refinements K")
+    window: int = pydantic.Field(12, ge=2, description="sliding window w (stride w/2)")
+    event_channels: int = pydantic.Field(10, ge=1, description="temporal bins x polarities per step")
+    patch_size: int = pydantic.Field(31, ge=3, description="side of the event and reference patches, px")
+    cnn_channels: tuple[int, ...] = pydantic.Field(
+        (64, 128, 256), min_length=1, description="output channels of the patch CNN's 3x3 convolutions"
+    )
+    cnn_strides: tuple[int, ...] = pydantic.Field(
+        (1, 1, 1), min_length=1, description="stride of each convolution (the paper: all 1)"
+    )
+    corr_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the correlation MLP")
+    pos_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the position MLP")
+    fusion_hidden: int = pydantic.Field(512, ge=1, description="hidden width of the mono+depth fusion MLP")
+    head_hidden: int = pydantic.Field(128, ge=1, description="hidden width of every prediction head")
+    xy_bins: int = pydantic.Field(31, ge=2, description="bins of the x and y heads")
+    xy_range_px: float = pydantic.Field(12.5, gt=0, description="the x/y bins span [-range, range] px")
+    disparity_bins: int = pydantic.Field(193, ge=2, description="bins of the disparity head")
+    disparity_max_px: float = pydantic.Field(192.0, gt=0, description="disparity bins span [0, max] px")
+    depth_range_m: tuple[float, float] = pydantic.Field(
+        (0.9, 50.0), description="the depth head's clip range and the depth input's normalisation range"
+    )
+    affine_hidden: int = pydantic.Field(
+        64, ge=1, description="hidden width of the template's affine predictor"
+    )
+    resample: bool = pydantic.Field(
+        False,
+        description="re-extract the patches at every iteration's estimates; off: once per window at the "
+        "initial estimates, which is what the paper's 568 GFLOPs (24 steps, 20 points, w = 12) count",
+    )
+    position_encoding: bool = pydantic.Field(True, description="add the position MLP (ablation: off)")
+    temporal_encoding: bool = pydantic.Field(
+        False, description="add a learned per-step embedding of the window (the paper's ablation; off)"
+    )
+
+    @pydantic.model_validator(mode="after")
+    def _consistent(self) -> ModelConfig:
+        if len(self.cnn_strides) != len(self.cnn_channels):
+            raise ValueError(
+                f"cnn_strides has {len(self.cnn_strides)} entries but cnn_channels {len(self.cnn_channels)}"
+            )
+        if self.window % 2:
+            raise ValueError(f"window must be even (stride window/2), got {self.window}")
+        if self.patch_size % 2 == 0:
+            raise ValueError(f"patch_size must be odd (a centre pixel), got {self.patch_size}")
+        if self.backbone == "transformer" and self.d_model % self.attention_heads:
+            raise ValueError(
+                f"d_model {self.d_model} is not divisible by attention_heads {self.attention_heads}"
+            )
+        lo, hi = self.depth_range_m
+        if not 0 < lo < hi:
+            raise ValueError(f"depth_range_m must be 0 < lo < hi, got {self.depth_range_m}")
+        return self
+
+    @property
+    def stereo(self) -> bool:
+        """Whether the model takes a right camera (else a depth map)."""
+        return self.mode == "stereo"
+
+    @property
+    def input_channels(self) -> int:
+        """Channels of the event patch CNN's input: the events, plus normalised depth for mono+depth."""
+        return self.event_channels + (0 if self.stereo else 1)
+
+
+def load_model_config(ref: str | Path) -> ModelConfig:
+    """A preset name (``paper_mono``, ``paper_stereo``, ``small_mono``, ``small_stereo``) or a YAML path."""
+    path = Path(ref)
+    if path.suffix not in (".yaml", ".yml"):
+        if str(ref) not in PRESETS:
+            raise ConfigError(
+                f"model config {str(ref)!r}: not a .yaml file nor a preset ({', '.join(PRESETS)})"
+            )
+        path = data_dir("configs") / "model" / f"{ref}.yaml"
+    return load_yaml_model(ModelConfig, path)

@@ -1,0 +1,92 @@
+"""Track tokens (paper §3.2, supplement §A.2-A.5): patch CNN, affine-warped template, correlation, position.
+
+Every encoder maps a (…, features) input to (…, d_model) so the tokens of T steps x N points can be summed
+or concatenated as the paper's fusion equations say.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+
+class PatchCNN(nn.Module):
+    """3x3 Conv-BN-ReLU stages then global average pooling: one feature vector per patch (supp. §A.2).
+
+    The paper's stages keep the 31 x 31 resolution (stride 1); a stride of 2 per stage is the CPU-sized
+    variant. A linear projection follows only when the last stage's width differs from ``d_model``.
+    """
+
+    def __init__(self, in_channels: int, channels: tuple[int, ...], strides: tuple[int, ...], d_model: int):
+        super().__init__()
+        layers: list[nn.Module] = []
+        c_in = in_channels
+        for c_out, stride in zip(channels, strides, strict=True):
+            layers += [
+                nn.Conv2d(c_in, c_out, kernel_size=3, stride=stride, padding=1, bias=False),
+                nn.BatchNorm2d(c_out),
+                nn.ReLU(inplace=True),
+            ]
+            c_in = c_out
+        layers.append(nn.AdaptiveAvgPool2d(1))
+        self.net = nn.Sequential(*layers)
+        self.proj = nn.Identity() if c_in == d_model else nn.Linear(c_in, d_model)
+
+    def forward(self, patches: torch.Tensor) -> torch.Tensor:
+        """Features (..., d_model) of patches (..., C, P, P)."""
+        lead = patches.shape[:-3]
+        x = self.net(patches.reshape(-1, *patches.shape[-3:])).flatten(1)
+        return self.proj(x).reshape(*lead, -1)
+
+
+def mlp(sizes: tuple[int, ...], final_relu: bool) -> nn.Sequential:
+    """Linear layers of the given sizes with ReLU between them (and after the last with ``final_relu``)."""
+    layers: list[nn.Module] = []
+    for i, (a, b) in enumerate(itertools.pairwise(sizes)):
+        layers.append(nn.Linear(a, b))
+        if final_relu or i < len(sizes) - 2:
+            layers.append(nn.ReLU(inplace=True))
+    return nn.Sequential(*layers)
+
+
+class AffinePredictor(nn.Module):
+    """A 2x2 warp of the reference template per token, from the event and template features; identity at init.
+
+    The last layer starts at zero, so the first steps of training see the plain template (supp. §A.2's
+    "learned affine alignment"); the warp handles scale and rotation, the patch stays centred on the point.
+    """
+
+    def __init__(self, d_model: int, hidden: int):
+        super().__init__()
+        self.net = mlp((2 * d_model, hidden, 4), final_relu=False)
+        nn.init.zeros_(self.net[-1].weight)
+        nn.init.zeros_(self.net[-1].bias)
+
+    def forward(self, local: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
+        """Warp matrices (..., 2, 2) = I + a small learned residual."""
+        delta = self.net(torch.cat([local, ref], dim=-1)).reshape(*local.shape[:-1], 2, 2)
+        return torch.eye(2, dtype=delta.dtype, device=delta.device) + delta
+
+
+def affine_patches(
+    image: torch.Tensor, centers: torch.Tensor, warps: torch.Tensor, size: int
+) -> torch.Tensor:
+    """Patches (B, M, C, size, size) of ``image`` (B, C, H, W) sampled at ``center + warp @ offset``.
+
+    ``centers`` (B, M, 2) pixel (x, y) with pixel centres at integers; ``warps`` (B, M, 2, 2). With identity
+    warps this equals :func:`etsim.data.patches.extract_patches`. Zeros outside the image.
+    """
+    B, C, H, W = image.shape
+    M = centers.shape[1]
+    r = torch.arange(size, device=image.device, dtype=image.dtype) - size // 2
+    oy, ox = torch.meshgrid(r, r, indexing="ij")
+    offsets = torch.stack([ox, oy], dim=-1).reshape(1, 1, size * size, 2, 1)
+    xy = centers[:, :, None, :] + (warps[:, :, None] @ offsets).squeeze(-1)  # (B, M, P*P, 2)
+    grid = torch.stack([2 * xy[..., 0] / (W - 1) - 1, 2 * xy[..., 1] / (H - 1) - 1], dim=-1)
+    out = F.grid_sample(
+        image, grid.reshape(B, M * size, size, 2), mode="bilinear", padding_mode="zeros", align_corners=True
+    )  # (B, C, M * size, size)
+    return out.reshape(B, C, M, size, size).permute(0, 2, 1, 3, 4)

@@ -1,0 +1,63 @@
+"""The training configuration (``configs/train/*.yaml``): data, model, optimiser, schedule, checkpoints."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+import pydantic
+
+from etsim.config import StrictModel, load_yaml_model
+from etsim.errors import ConfigError
+from etsim.resources import data_dir
+
+#: The training configurations shipped in ``configs/train/``.
+PRESETS = ("small_mono", "small_stereo", "paper_mono", "paper_stereo")
+
+
+class TrainConfig(StrictModel):
+    """What ``etsim train`` runs; optimiser defaults are the paper's (AdamW 1e-4, wd 5e-4, cosine to 1e-6)."""
+
+    model: str = pydantic.Field("small_mono", description="model preset name or model config YAML path")
+    dataset: str = pydantic.Field(description="dataset directory (relative paths: to the working directory)")
+    split: str = pydantic.Field("train", description="the split to train on")
+    val_scenes: int = pydantic.Field(
+        3, ge=0, description="scenes of the split held out for validation (the last ones by name)"
+    )
+    epochs: int = pydantic.Field(30, ge=1)
+    batch_size: int = pydantic.Field(16, ge=1, description="windows per optimiser step, over all processes")
+    lr: float = pydantic.Field(1e-4, gt=0)
+    lr_min: float = pydantic.Field(1e-6, ge=0, description="the cosine schedule's final learning rate")
+    weight_decay: float = pydantic.Field(
+        5e-4, ge=0, description="AdamW decay (not on A_log, D, norms, biases)"
+    )
+    grad_clip: float = pydantic.Field(1.0, gt=0, description="gradient norm clip")
+    points: int = pydantic.Field(16, ge=1, description="points per training window")
+    init_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the simulated previous window")
+    disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
+    flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
+    seed: int = pydantic.Field(0, ge=0)
+    amp: Literal["auto", "off", "bf16"] = pydantic.Field(
+        "auto", description="autocast: auto = bfloat16 on CUDA, off on the CPU"
+    )
+    device: str = pydantic.Field("auto", description="auto (cuda if available), cpu or cuda[:i]")
+    workers: int = pydantic.Field(0, ge=0, description="DataLoader workers (windows are cached in memory)")
+    checkpoint_every: int = pydantic.Field(25, ge=1, description="optimiser steps between last.pt saves")
+
+    @pydantic.model_validator(mode="after")
+    def _consistent(self) -> TrainConfig:
+        if self.lr_min > self.lr:
+            raise ValueError(f"lr_min {self.lr_min} is above lr {self.lr}")
+        return self
+
+
+def load_train_config(ref: str | Path) -> TrainConfig:
+    """A preset name (``small_mono``, ...) or the path of a training config YAML."""
+    path = Path(ref)
+    if path.suffix not in (".yaml", ".yml"):
+        if str(ref) not in PRESETS:
+            raise ConfigError(
+                f"train config {str(ref)!r}: not a .yaml file nor a preset ({', '.join(PRESETS)})"
+            )
+        path = data_dir("configs") / "train" / f"{ref}.yaml"
+    return load_yaml_model(TrainConfig, path)

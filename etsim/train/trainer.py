@@ -1,0 +1,305 @@
+"""The training loop: one process or ``torchrun`` DDP, AdamW + cosine, validation each epoch, exact resume.
+
+A run directory holds ``config.yaml`` (the training config), ``last.pt`` (the full training state, saved
+every ``checkpoint_every`` steps and at each epoch's end), ``model.pt`` (the weights of the epoch with the
+best validation error, with both configs) and ``metrics.csv`` (one row per epoch, rewritten from the
+history stored in ``last.pt``, so a resumed run never duplicates rows). Window order and augmentations
+are functions of (seed, epoch, index), so a run resumed from any saved step continues exactly as if it
+had never stopped.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.distributed as dist
+from tqdm import tqdm
+
+from etsim.config import dump_yaml, validate
+from etsim.data.manifest import load_manifest
+from etsim.errors import EtsimError
+from etsim.files import write_text_atomic
+from etsim.models.config import load_model_config
+from etsim.models.etramamba import ETraMamba, WindowInputs
+from etsim.models.loss import CONFIDENCE_RADIUS_PX, Targets, track_loss
+from etsim.models.mamba import param_groups
+from etsim.train.checkpoint import load_checkpoint, save_checkpoint
+from etsim.train.config import TrainConfig
+from etsim.train.windows import LengthBatches, TrainWindows, WindowSpec
+
+
+@dataclass(frozen=True)
+class _Dist:
+    """This process's place in a (possibly one-process) run."""
+
+    rank: int
+    world: int
+    local_rank: int
+
+    @property
+    def main(self) -> bool:
+        """Whether this process writes files and shows progress."""
+        return self.rank == 0
+
+
+def _init_distributed(device: torch.device) -> _Dist:
+    """Join the ``torchrun`` process group if one is set up (gloo on the CPU, nccl on CUDA)."""
+    world = int(os.environ.get("WORLD_SIZE", "1"))
+    if world == 1:
+        return _Dist(0, 1, 0)
+    if not dist.is_initialized():
+        dist.init_process_group(backend="nccl" if device.type == "cuda" else "gloo")
+    return _Dist(dist.get_rank(), world, int(os.environ.get("LOCAL_RANK", "0")))
+
+
+def _device(cfg: TrainConfig, local_rank: int) -> torch.device:
+    """The configured device; ``auto`` is this process's GPU under torchrun, else the CPU."""
+    if cfg.device == "auto":
+        return torch.device(f"cuda:{local_rank}" if torch.cuda.is_available() else "cpu")
+    device = torch.device(cfg.device)
+    if device.type == "cuda" and not torch.cuda.is_available():
+        raise EtsimError(f"device {cfg.device!r} requested, but CUDA is not available")
+    return device
+
+
+def split_scenes(root: Path, split: str, val_scenes: int) -> tuple[set[str], set[str]]:
+    """(training scenes, validation scenes) of ``split``: the last ``val_scenes`` scene names validate."""
+    manifest = load_manifest(root)
+    names = sorted({s["id"].split("/")[0] for s in manifest["sequences"] if s["split"] == split})
+    if val_scenes >= len(names):
+        raise EtsimError(f"{root}: split {split!r} has {len(names)} scenes; cannot hold out {val_scenes}")
+    cut = len(names) - val_scenes
+    return set(names[:cut]), set(names[cut:])
+
+
+def window_inputs(batch: dict[str, torch.Tensor], device: torch.device) -> tuple[WindowInputs, Targets]:
+    """Model inputs and loss targets of a collated batch of :class:`TrainWindows` items."""
+    b = {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+    stereo = "events_right" in b
+    inp = WindowInputs(
+        events=b["events"],
+        ref_gray=b["ref_gray"],
+        queries=b["queries"],
+        xy=b["xy_init"],
+        intrinsics=b["intrinsics"],
+        depth=b.get("depth"),
+        events_right=b.get("events_right"),
+        disparity=b.get("disparity_init"),
+        baseline=b.get("baseline"),
+    )
+    z = b["disparity"] if stereo else b["trajs_3d_cam"][..., 2]
+    return inp, Targets(b["trajs_2d"], z, b["trajs_3d_cam"], b["visibs"])
+
+
+@torch.no_grad()
+def validate_windows(model: torch.nn.Module, loader, device: torch.device) -> dict[str, float]:
+    """Errors of the last iteration on the validation windows, averaged over visible points.
+
+    ``val_epe_px`` mean 2D error; ``val_within_3px`` fraction within the confidence radius;
+    ``val_z_err`` mean |disparity| px or |depth| m error; ``val_xyz_err_m`` mean 3D distance.
+    """
+    model.eval()
+    sums = {"epe": 0.0, "within": 0.0, "z": 0.0, "xyz": 0.0, "n": 0.0, "loss": 0.0, "batches": 0}
+    for batch in loader:
+        inp, tgt = window_inputs(batch, device)
+        preds = model(inp)
+        loss, _ = track_loss(preds, tgt)
+        p, vis = preds[-1], tgt.visible
+        err = (p.xy - tgt.xy).norm(dim=-1)[vis]
+        z = p.disparity if p.disparity is not None else p.depth
+        sums["epe"] += float(err.sum())
+        sums["within"] += float((err < CONFIDENCE_RADIUS_PX).sum())
+        sums["z"] += float((z - tgt.z).abs()[vis].sum())
+        sums["xyz"] += float((p.xyz - tgt.xyz).norm(dim=-1)[vis].sum())
+        sums["n"] += float(vis.sum())
+        sums["loss"] += float(loss)
+        sums["batches"] += 1
+    n = max(sums["n"], 1.0)
+    model.train()
+    return {
+        "val_loss": sums["loss"] / max(sums["batches"], 1),
+        "val_epe_px": sums["epe"] / n,
+        "val_within_3px": sums["within"] / n,
+        "val_z_err": sums["z"] / n,
+        "val_xyz_err_m": sums["xyz"] / n,
+    }
+
+
+def train(
+    cfg: TrainConfig, out: str | os.PathLike, *, resume: bool = False, stop_after: int | None = None
+) -> Path:
+    """Train into the run directory ``out``; ``resume`` continues from its ``last.pt``.
+
+    ``stop_after`` ends the run after that many optimiser steps in this call (a simulated kill, for tests).
+    Returns the path of ``model.pt``.
+    """
+    out = Path(out)
+    device = _device(cfg, int(os.environ.get("LOCAL_RANK", "0")))
+    dd = _init_distributed(device)
+    per_rank = cfg.batch_size // dd.world
+    state = _load_state(out, cfg) if resume else None
+    if not resume and (out / "last.pt").exists():
+        raise EtsimError(
+            f"{out}: holds a run already (last.pt); pass --resume to continue it, or choose --out"
+        )
+    torch.manual_seed(cfg.seed)
+    model_cfg = load_model_config(cfg.model)
+    root = Path(cfg.dataset)
+    train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
+    spec = WindowSpec(model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.flip)
+    stereo = model_cfg.stereo
+    train_ds = TrainWindows(
+        root, cfg.split, spec, stereo=stereo, scenes=train_scenes, seed=cfg.seed, progress=dd.main
+    )
+    val_loader = None
+    if val_scenes:
+        val_ds = TrainWindows(
+            root,
+            cfg.split,
+            spec,
+            stereo=stereo,
+            scenes=val_scenes,
+            seed=cfg.seed,
+            augment=False,
+            progress=dd.main,
+        )
+        val_loader = torch.utils.data.DataLoader(
+            val_ds, batch_sampler=LengthBatches(val_ds, per_rank, cfg.seed, drop_last=False)
+        )
+    sampler = LengthBatches(train_ds, cfg.batch_size, cfg.seed, dd.rank, dd.world)
+    n_steps = len(sampler)
+    if n_steps < 1:
+        raise EtsimError(
+            f"{root}: {len(train_ds)} training windows, fewer than one batch of {cfg.batch_size}"
+        )
+    total_steps = n_steps * cfg.epochs
+
+    model = ETraMamba(model_cfg).to(device)
+    optimizer = torch.optim.AdamW(param_groups(model, cfg.weight_decay), lr=cfg.lr)
+    scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps, eta_min=cfg.lr_min)
+    step, history, best, epoch_losses = 0, [], math.inf, []
+    if state is not None:
+        model.load_state_dict(state["model"])
+        optimizer.load_state_dict(state["optimizer"])
+        scheduler.load_state_dict(state["scheduler"])
+        step, history, best = state["step"], list(state["history"]), state["best_val_epe_px"]
+        epoch_losses = list(state["epoch_losses"])
+    net = torch.nn.parallel.DistributedDataParallel(model) if dd.world > 1 else model
+    loader = torch.utils.data.DataLoader(train_ds, batch_sampler=sampler, num_workers=cfg.workers)
+    amp = cfg.amp == "bf16" or (cfg.amp == "auto" and device.type == "cuda")
+    if dd.main:
+        out.mkdir(parents=True, exist_ok=True)
+        write_text_atomic(out / "config.yaml", dump_yaml(cfg))
+
+    def payload() -> dict:
+        return {
+            "model": model.state_dict(),
+            "model_config": model_cfg.model_dump(mode="json"),
+            "train_config": cfg.model_dump(mode="json"),
+            "optimizer": optimizer.state_dict(),
+            "scheduler": scheduler.state_dict(),
+            "step": step,
+            "history": history,
+            "best_val_epe_px": best,
+            "epoch_losses": epoch_losses,
+        }
+
+    done_here = 0
+    t_start = time.monotonic() - (history[-1]["wall_s"] if history else 0.0)
+    while step < total_steps:
+        epoch, in_epoch = divmod(step, n_steps)
+        train_ds.set_epoch(epoch)
+        sampler.epoch, sampler.skip = epoch, in_epoch
+        bar = tqdm(
+            loader,
+            total=n_steps,
+            initial=in_epoch,
+            desc=f"epoch {epoch + 1}/{cfg.epochs}",
+            disable=not dd.main,
+        )
+        for batch in bar:
+            inp, tgt = window_inputs(batch, device)
+            with torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=amp):
+                preds = net(inp)
+            loss, terms = track_loss(preds, tgt)
+            optimizer.zero_grad(set_to_none=True)
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
+            optimizer.step()
+            scheduler.step()
+            step += 1
+            done_here += 1
+            epoch_losses.append(terms["loss"])
+            bar.set_postfix(loss=f"{terms['loss']:.3f}", epe=f"{terms['epe_px']:.2f}px")
+            if dd.main and step % cfg.checkpoint_every == 0 and step % n_steps:
+                save_checkpoint(out / "last.pt", payload())
+            if stop_after is not None and done_here >= stop_after:
+                break
+        stop = stop_after is not None and done_here >= stop_after
+        if step % n_steps:  # stopped inside an epoch: a resume continues from the last saved step
+            return out / "model.pt"
+        row = {"epoch": epoch + 1, "step": step, "lr": scheduler.get_last_lr()[0]}
+        row["train_loss"] = float(np.mean(epoch_losses))
+        epoch_losses = []
+        if val_loader is not None:
+            row.update(validate_windows(model, val_loader, device))
+        row["wall_s"] = time.monotonic() - t_start
+        history.append(row)
+        if dd.main:
+            score = row.get("val_epe_px", row["train_loss"])
+            if score < best:
+                best = score
+                save_checkpoint(out / "model.pt", _model_payload(model, model_cfg, cfg, row))
+            save_checkpoint(out / "last.pt", payload())
+            write_text_atomic(out / "metrics.csv", _csv(history))
+            tqdm.write(
+                " ".join(f"{k}={v:.4g}" if isinstance(v, float) else f"{k}={v}" for k, v in row.items())
+            )
+        if stop:
+            return out / "model.pt"
+    if dd.world > 1:
+        dist.barrier()
+    return out / "model.pt"
+
+
+def _model_payload(model: ETraMamba, model_cfg, cfg: TrainConfig, row: dict) -> dict:
+    """What ``model.pt`` holds: the weights, both configs and the epoch's metrics."""
+    return {
+        "model": model.state_dict(),
+        "model_config": model_cfg.model_dump(mode="json"),
+        "train_config": cfg.model_dump(mode="json"),
+        "metrics": dict(row),
+    }
+
+
+def _load_state(out: Path, cfg: TrainConfig) -> dict:
+    """The training state of ``out/last.pt``, which must come from the same training config."""
+    path = out / "last.pt"
+    if not path.exists():
+        raise EtsimError(f"{out}: nothing to resume (no last.pt)")
+    state = load_checkpoint(path)
+    saved = validate(TrainConfig, state.get("train_config"), f"{path}: train_config")
+    if saved != cfg:
+        diff = [k for k in cfg.model_fields if getattr(saved, k) != getattr(cfg, k)]
+        raise EtsimError(
+            f"{path}: was trained with a different config (fields {', '.join(diff)}); cannot resume"
+        )
+    return state
+
+
+def _csv(history: list[dict]) -> str:
+    """The metric history as CSV text, one row per epoch."""
+    keys = list(dict.fromkeys(k for row in history for k in row))
+    buf = io.StringIO()
+    writer = csv.DictWriter(buf, fieldnames=keys)
+    writer.writeheader()
+    writer.writerows(history)
+    return buf.getvalue()

@@ -1,0 +1,248 @@
+"""E-TraMamba: parameter counts of the paper's sizes, scan-direction equivariance, learning, checkpoints."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+
+from etsim.errors import ConfigError, EtsimError
+from etsim.models.config import ModelConfig, load_model_config
+from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
+from etsim.models.loss import Targets, track_loss
+from etsim.models.mamba import Mamba, bidirectional
+from etsim.models.refinement import MambaGroup
+from etsim.train.checkpoint import load_model, save_checkpoint
+
+#: Parameters of one Mamba block at d_model 256, d_state 32, d_conv 4, expand 2 (notes/mamba.md §1).
+MAMBA_BLOCK_PARAMS = 462_336
+
+TINY = {
+    "d_model": 16,
+    "d_state": 4,
+    "groups": 1,
+    "cnn_channels": (8, 16),
+    "cnn_strides": (2, 2),
+    "corr_hidden": 16,
+    "pos_hidden": 16,
+    "fusion_hidden": 32,
+    "head_hidden": 16,
+    "affine_hidden": 8,
+    "patch_size": 15,
+}
+
+
+def _conv_cnn(c_in: int) -> int:
+    """Parameters of the paper's patch CNN with ``c_in`` input channels: three bias-free 3x3 convs + BN."""
+    widths = [c_in, 64, 128, 256]
+    return sum(9 * a * b + 2 * b for a, b in zip(widths[:-1], widths[1:], strict=True))
+
+
+def _mlp(*sizes: int) -> int:
+    return sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+
+
+@pytest.mark.parametrize("name", ["paper_mono", "paper_stereo"])
+def test_paper_parameter_count(name):
+    cfg = load_model_config(name)
+    model = ETraMamba(cfg)
+    stereo = cfg.stereo
+    expected = (
+        8 * MAMBA_BLOCK_PARAMS  # 2 groups x 4 directions
+        + 2 * 256  # one RMSNorm per group
+        + _conv_cnn(10 if stereo else 11)
+        + _conv_cnn(1)  # reference template CNN
+        + _mlp(512, 64, 4)  # affine predictor
+        + _mlp(3 if stereo else 4, 128, 256)  # correlation
+        + _mlp(2, 128, 256)  # position
+        + (_mlp(512, 256, 256) if stereo else _mlp(768, 512, 256))  # fusion
+        + 2 * _mlp(256, 128, 31)  # x, y
+        + (_mlp(256, 128, 193) if stereo else _mlp(256, 128, 1))  # disparity or depth
+        + _mlp(256, 128, 1)  # confidence
+    )
+    n = count_parameters(model)
+    print(f"{name}: {n:,} parameters")
+    assert n == expected
+    assert n == {"paper_mono": 5_210_244, "paper_stereo": 4_906_372}[name]  # pinned
+    mamba = sum(count_parameters(m) for m in model.modules() if isinstance(m, Mamba))
+    assert mamba == 8 * MAMBA_BLOCK_PARAMS
+
+
+def _group(d: int = 8, seed: int = 0) -> MambaGroup:
+    torch.manual_seed(seed)
+    cfg = ModelConfig(d_model=d, d_state=4, d_conv=3)
+    group = MambaGroup(cfg).double()
+    with torch.no_grad():  # a non-trivial norm weight, so the test sees it
+        group.norm.weight.uniform_(0.5, 1.5)
+    return group
+
+
+def _swapped(group: MambaGroup, a: str, b: str) -> MambaGroup:
+    """A copy of ``group`` with the parameters of directions ``a`` and ``b`` exchanged."""
+    other = _group()
+    state = group.state_dict()
+    swapped = {}
+    for key, value in state.items():
+        if key.startswith(f"scans.{a}."):
+            key = key.replace(f"scans.{a}.", f"scans.{b}.")
+        elif key.startswith(f"scans.{b}."):
+            key = key.replace(f"scans.{b}.", f"scans.{a}.")
+        swapped[key] = value
+    other.load_state_dict(swapped)
+    return other
+
+
+@pytest.mark.parametrize(
+    ("axis", "a", "b"), [(1, "time_forward", "time_backward"), (2, "points_forward", "points_backward")]
+)
+def test_group_is_equivariant_to_flips(axis, a, b):
+    """Flipping time (or points) and swapping that axis's forward and backward modules flips the output."""
+    group = _group()
+    x = torch.randn(2, 5, 7, 8, dtype=torch.float64)
+    y = group(x)
+    y_flipped = _swapped(group, a, b)(x.flip(axis))
+    torch.testing.assert_close(y_flipped, y.flip(axis), atol=1e-12, rtol=0)
+    # without the swap the output is not equivariant: the directions are really different modules
+    assert not torch.allclose(group(x.flip(axis)), y.flip(axis), atol=1e-6)
+
+
+def test_bidirectional_equals_two_separate_scans():
+    torch.manual_seed(1)
+    f, b = Mamba(8, d_state=4).double(), Mamba(8, d_state=4).double()
+    x = torch.randn(3, 6, 8, dtype=torch.float64)
+    y_f, y_b = bidirectional(f, b, x)
+    torch.testing.assert_close(y_f, f(x), atol=1e-12, rtol=0)
+    torch.testing.assert_close(y_b, b(x.flip(1)).flip(1), atol=1e-12, rtol=0)
+
+
+def _window(cfg: ModelConfig, B=2, T=6, N=5, H=40, W=48, seed=0) -> tuple[WindowInputs, Targets]:
+    """A synthetic window: blobs of events move by a known shift per step; targets are the true positions."""
+    g = torch.Generator().manual_seed(seed)
+    start = torch.rand(B, N, 2, generator=g) * torch.tensor([W - 20.0, H - 20.0]) + 10
+    velocity = torch.tensor([1.0, 0.5])
+    steps = torch.arange(T, dtype=torch.float32)[None, :, None, None]
+    xy = start[:, None] + steps * velocity
+    yy, xx = torch.meshgrid(torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32), indexing="ij")
+    d2 = (xx[None, None, None] - xy[..., 0, None, None]) ** 2 + (yy[None, None, None] - xy[..., 1, None, None]) ** 2
+    blobs = torch.exp(-d2 / 8).amax(dim=2)  # (B, T, H, W)
+    events = blobs[:, :, None].expand(B, T, cfg.event_channels, H, W).contiguous()
+    K = torch.tensor([[50.0, 0, (W - 1) / 2], [0, 50.0, (H - 1) / 2], [0, 0, 1]]).expand(B, 3, 3)
+    depth_m = torch.full((B, T, N), 2.0)
+    disparity = 50.0 * 0.1 / depth_m
+    inp = WindowInputs(
+        events=events,
+        ref_gray=blobs[:, :1],
+        queries=xy[:, 0],
+        xy=xy[:, :1].expand(B, T, N, 2).contiguous(),
+        intrinsics=K,
+        depth=torch.full((B, T, 1, H, W), (2.0 - 0.9) / (50 - 0.9)),
+        events_right=events,
+        disparity=disparity + 0.5,
+        baseline=torch.full((B,), 0.1),
+    )
+    u = (xy[..., 0] - K[0, 0, 2]) / 50.0 * 2.0
+    v = (xy[..., 1] - K[0, 1, 2]) / 50.0 * 2.0
+    xyz = torch.stack([u, v, depth_m], dim=-1)
+    z = disparity if cfg.stereo else depth_m
+    return inp, Targets(xy, z, xyz, torch.ones(B, T, N, dtype=torch.bool))
+
+
+@pytest.mark.parametrize("mode", ["mono_depth", "stereo"])
+@pytest.mark.parametrize("backbone", ["mamba", "transformer"])
+def test_one_step_lowers_the_loss(mode, backbone):
+    torch.manual_seed(0)
+    cfg = ModelConfig(mode=mode, backbone=backbone, attention_heads=2, **TINY)
+    model = ETraMamba(cfg)
+    inp, tgt = _window(cfg)
+    opt = torch.optim.SGD(model.parameters(), lr=1e-3)
+    loss0, _ = track_loss(model(inp), tgt)
+    opt.zero_grad()
+    loss0.backward()
+    opt.step()
+    loss1, _ = track_loss(model(inp), tgt)
+    assert float(loss1) < float(loss0)
+
+
+def test_overfits_two_windows():
+    """Trained on two fixed windows, the 2D error falls far below the zero-motion start."""
+    torch.manual_seed(0)
+    cfg = ModelConfig(mode="mono_depth", **TINY)
+    model = ETraMamba(cfg)
+    inp, tgt = _window(cfg, B=2, T=6, N=4)
+    start = float((inp.xy - tgt.xy).norm(dim=-1).mean())
+    opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
+    for _ in range(150):
+        loss, terms = track_loss(model(inp), tgt)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    with torch.no_grad():
+        epe = float((model(inp)[-1].xy - tgt.xy).norm(dim=-1).mean())
+    assert start > 2.0
+    assert epe < 0.25 * start, (start, epe, terms)
+
+
+def test_checkpoint_round_trip(tmp_path):
+    torch.manual_seed(0)
+    cfg = ModelConfig(mode="stereo", **TINY)
+    model = ETraMamba(cfg).eval()
+    inp, _ = _window(cfg)
+    path = save_checkpoint(
+        tmp_path / "m.pt", {"model": model.state_dict(), "model_config": cfg.model_dump(mode="json")}
+    )
+    loaded, extra = load_model(path)
+    assert loaded.cfg == cfg
+    with torch.no_grad():
+        a, b = model(inp)[-1], loaded(inp)[-1]
+    torch.testing.assert_close(a.xy, b.xy, atol=0, rtol=0)
+    torch.testing.assert_close(a.disparity, b.disparity, atol=0, rtol=0)
+    torch.load(path, weights_only=True)  # loadable without pickled code
+
+
+def test_checkpoint_errors(tmp_path):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    with pytest.raises(EtsimError, match="not a readable checkpoint"):
+        load_model(bad)
+    with pytest.raises(EtsimError, match="no such checkpoint"):
+        load_model(tmp_path / "missing.pt")
+    torch.save({"format": "other"}, tmp_path / "other.pt")
+    with pytest.raises(EtsimError, match="format 'other'"):
+        load_model(tmp_path / "other.pt")
+    cfg = ModelConfig(**TINY)
+    wrong = ModelConfig(**{**TINY, "d_model": 24})
+    save_checkpoint(
+        tmp_path / "w.pt",
+        {"model": ETraMamba(wrong).state_dict(), "model_config": cfg.model_dump(mode="json")},
+    )
+    with pytest.raises(EtsimError, match="do not fit"):
+        load_model(tmp_path / "w.pt")
+
+
+def test_config_errors():
+    with pytest.raises(ConfigError, match="window must be even"):
+        _validate({"window": 11})
+    with pytest.raises(ConfigError, match="cnn_strides has 2 entries"):
+        _validate({"cnn_strides": [1, 1]})
+    with pytest.raises(ConfigError, match="unknown key 'hidden'"):
+        _validate({"hidden": 3})
+    with pytest.raises(ConfigError, match="not a .yaml file nor a preset"):
+        load_model_config("huge")
+
+
+def _validate(data: dict) -> ModelConfig:
+    from etsim.config import validate
+
+    return validate(ModelConfig, data, "test.yaml")
+
+
+def test_missing_inputs_are_named():
+    cfg = ModelConfig(mode="stereo", **TINY)
+    inp, _ = _window(cfg)
+    inp.events_right = None
+    with pytest.raises(EtsimError, match="stereo model needs events_right"):
+        ETraMamba(cfg)(inp)
+    inp, _ = _window(cfg)
+    inp.queries = inp.queries[:, :2]
+    with pytest.raises(EtsimError, match="queries must be"):
+        ETraMamba(cfg)(inp)
