@@ -222,6 +222,22 @@ def test_too_few_features_keeps_constant_velocity():
     np.testing.assert_allclose(relative, invert_pose(gt[3]) @ gt[4], atol=1e-12)
 
 
+def test_poses_stay_rigid_through_long_fallback_runs():
+    """Alternating good fits and constant-velocity steps must not let R drift off SO(3) (it used to grow ~3x
+    per failed step after a good one, until the pose checks of the metrics rejected it)."""
+    rng = np.random.default_rng(5)
+    X = _room_points(rng, 3000)
+    gt = _camera_path(400)
+    vo = FeatureOdometry(gt[0], OdometryConfig(keyframe_steps=1), seed=0)
+    empty = (np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros(0, dtype=bool))
+    worst = 0.0
+    for k in range(400):  # two fitted steps, then one without features
+        step = vo.update(*_observe(rng, X, gt[k])) if k % 3 != 2 else vo.update(*empty)
+        R = step.T_wc[:3, :3]
+        worst = max(worst, float(np.abs(R.T @ R - np.eye(3)).max()))
+    assert worst < 1e-12
+
+
 @pytest.mark.parametrize(
     ("ids", "xyz", "valid", "match"),
     [

@@ -13,6 +13,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 from pydantic import Field
+from scipy.spatial.transform import Rotation
 
 from etsim.config import StrictModel
 from etsim.errors import EtsimError
@@ -152,10 +153,10 @@ class FeatureOdometry:
             cur_xyz[i_cur], s.key_xyz[i_key], self.rng, cfg.threshold_m, cfg.iterations, cfg.min_inliers
         )
         if fit.ok:
-            T_wc = s.key_T_wc @ make_pose(fit.R, fit.t)
-            velocity = invert_pose(s.T_wc) @ T_wc
+            T_wc = _rigid(s.key_T_wc @ make_pose(fit.R, fit.t))
+            velocity = _rigid(invert_pose(s.T_wc) @ T_wc)
         else:
-            T_wc, velocity = s.T_wc @ s.T_prev_cur, s.T_prev_cur
+            T_wc, velocity = _rigid(s.T_wc @ s.T_prev_cur), s.T_prev_cur
         age = s.key_age + 1
         if (
             not fit.ok
@@ -166,3 +167,14 @@ class FeatureOdometry:
         else:
             self.state = replace(s, T_wc=T_wc, T_prev_cur=velocity, key_age=age)
         return OdometryStep(T_wc.copy(), int(i_cur.size), fit.n_inliers, fit.ok)
+
+
+def _rigid(T: np.ndarray) -> np.ndarray:
+    """``T`` with its rotation block replaced by the nearest rotation matrix (scipy).
+
+    Composing poses in float64 lets rounding leave R slightly non-orthogonal; repeated constant-velocity
+    predictions would amplify it step after step, so every stored pose is projected back onto SO(3).
+    """
+    out = T.copy()
+    out[:3, :3] = Rotation.from_matrix(T[:3, :3]).as_matrix()
+    return out
