@@ -21,3 +21,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/render.py
 	$(PY) benchmarks/events.py
 	$(PY) benchmarks/dataset.py
+	$(PY) benchmarks/tracker.py
