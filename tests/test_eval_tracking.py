@@ -64,5 +64,5 @@ def test_unknown_and_untrained_methods_are_refused(ci_dataset, tmp_path, capsys)
     args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(tmp_path), "--methods"]
     assert main([*args, "kalman"]) == 2
     assert "unknown method 'kalman'" in capsys.readouterr().err
-    assert main([*args, "etramamba"]) == 2
-    assert "needs a trained checkpoint" in capsys.readouterr().err
+    assert main([*args, "transformer"]) == 2
+    assert "needs --checkpoint with a trained transformer model" in capsys.readouterr().err

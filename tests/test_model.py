@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 import torch
 
@@ -34,11 +36,11 @@ TINY = {
 def _conv_cnn(c_in: int) -> int:
     """Parameters of the paper's patch CNN with ``c_in`` input channels: three bias-free 3x3 convs + BN."""
     widths = [c_in, 64, 128, 256]
-    return sum(9 * a * b + 2 * b for a, b in zip(widths[:-1], widths[1:], strict=True))
+    return sum(9 * a * b + 2 * b for a, b in itertools.pairwise(widths))
 
 
 def _mlp(*sizes: int) -> int:
-    return sum(a * b + b for a, b in zip(sizes[:-1], sizes[1:], strict=True))
+    return sum(a * b + b for a, b in itertools.pairwise(sizes))
 
 
 @pytest.mark.parametrize("name", ["paper_mono", "paper_stereo"])
@@ -51,7 +53,7 @@ def test_paper_parameter_count(name):
         + 2 * 256  # one RMSNorm per group
         + _conv_cnn(10 if stereo else 11)
         + _conv_cnn(1)  # reference template CNN
-        + _mlp(512, 64, 4)  # affine predictor
+        + _mlp(256, 64, 4)  # affine predictor
         + _mlp(3 if stereo else 4, 128, 256)  # correlation
         + _mlp(2, 128, 256)  # position
         + (_mlp(512, 256, 256) if stereo else _mlp(768, 512, 256))  # fusion
@@ -62,7 +64,7 @@ def test_paper_parameter_count(name):
     n = count_parameters(model)
     print(f"{name}: {n:,} parameters")
     assert n == expected
-    assert n == {"paper_mono": 5_210_244, "paper_stereo": 4_906_372}[name]  # pinned
+    assert n == {"paper_mono": 5_193_860, "paper_stereo": 4_889_988}[name]  # pinned
     mamba = sum(count_parameters(m) for m in model.modules() if isinstance(m, Mamba))
     assert mamba == 8 * MAMBA_BLOCK_PARAMS
 
@@ -121,8 +123,10 @@ def _window(cfg: ModelConfig, B=2, T=6, N=5, H=40, W=48, seed=0) -> tuple[Window
     velocity = torch.tensor([1.0, 0.5])
     steps = torch.arange(T, dtype=torch.float32)[None, :, None, None]
     xy = start[:, None] + steps * velocity
-    yy, xx = torch.meshgrid(torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32), indexing="ij")
-    d2 = (xx[None, None, None] - xy[..., 0, None, None]) ** 2 + (yy[None, None, None] - xy[..., 1, None, None]) ** 2
+    rows, cols = torch.arange(H, dtype=torch.float32), torch.arange(W, dtype=torch.float32)
+    yy, xx = torch.meshgrid(rows, cols, indexing="ij")
+    dx = xx[None, None, None] - xy[..., 0, None, None]
+    d2 = dx**2 + (yy[None, None, None] - xy[..., 1, None, None]) ** 2
     blobs = torch.exp(-d2 / 8).amax(dim=2)  # (B, T, H, W)
     events = blobs[:, :, None].expand(B, T, cfg.event_channels, H, W).contiguous()
     K = torch.tensor([[50.0, 0, (W - 1) / 2], [0, 50.0, (H - 1) / 2], [0, 0, 1]]).expand(B, 3, 3)
@@ -159,7 +163,7 @@ def test_one_step_lowers_the_loss(mode, backbone):
     loss0.backward()
     opt.step()
     loss1, _ = track_loss(model(inp), tgt)
-    assert float(loss1) < float(loss0)
+    assert float(loss1.detach()) < float(loss0.detach())
 
 
 def test_overfits_two_windows():
@@ -170,7 +174,7 @@ def test_overfits_two_windows():
     inp, tgt = _window(cfg, B=2, T=6, N=4)
     start = float((inp.xy - tgt.xy).norm(dim=-1).mean())
     opt = torch.optim.AdamW(model.parameters(), lr=3e-3)
-    for _ in range(150):
+    for _ in range(60):
         loss, terms = track_loss(model(inp), tgt)
         opt.zero_grad()
         loss.backward()
@@ -190,7 +194,7 @@ def test_checkpoint_round_trip(tmp_path):
     path = save_checkpoint(
         tmp_path / "m.pt", {"model": model.state_dict(), "model_config": cfg.model_dump(mode="json")}
     )
-    loaded, extra = load_model(path)
+    loaded, _ = load_model(path)
     assert loaded.cfg == cfg
     with torch.no_grad():
         a, b = model(inp)[-1], loaded(inp)[-1]
@@ -207,7 +211,7 @@ def test_checkpoint_errors(tmp_path):
     with pytest.raises(EtsimError, match="no such checkpoint"):
         load_model(tmp_path / "missing.pt")
     torch.save({"format": "other"}, tmp_path / "other.pt")
-    with pytest.raises(EtsimError, match="format 'other'"):
+    with pytest.raises(EtsimError, match=r"format 'other'"):
         load_model(tmp_path / "other.pt")
     cfg = ModelConfig(**TINY)
     wrong = ModelConfig(**{**TINY, "d_model": 24})
@@ -226,7 +230,7 @@ def test_config_errors():
         _validate({"cnn_strides": [1, 1]})
     with pytest.raises(ConfigError, match="unknown key 'hidden'"):
         _validate({"hidden": 3})
-    with pytest.raises(ConfigError, match="not a .yaml file nor a preset"):
+    with pytest.raises(ConfigError, match=r"not a \.yaml file nor a preset"):
         load_model_config("huge")
 
 

@@ -1,5 +1,6 @@
 # CPU-sized E-TraMamba mono+depth: the paper's structure (tokens, 2 groups of 4 directional Mamba modules,
-# heads, K = 2, window 12) with narrower layers and a strided patch CNN, so it trains on 2 CPU cores.
+# heads, K = 2, window 12) with narrower layers and a strided patch CNN that keeps a 4 x 4 grid (a global
+# pool does not learn to localise within the CPU budget: see checkpoints/README.md), on 2 CPU cores.
 mode: mono_depth
 backbone: mamba
 d_model: 64
@@ -12,6 +13,7 @@ window: 12
 patch_size: 31
 cnn_channels: [16, 32, 64]
 cnn_strides: [2, 2, 2]
+cnn_pool: 4
 corr_hidden: 64
 pos_hidden: 64
 fusion_hidden: 128

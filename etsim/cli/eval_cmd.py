@@ -6,6 +6,7 @@ import argparse
 from pathlib import Path
 
 from etsim.data.manifest import load_manifest
+from etsim.errors import EtsimError
 from etsim.eval.tables import results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
 from etsim.files import write_text_atomic
@@ -23,7 +24,15 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument(
         "--methods",
         default="zero,constvel,klt,klt+depth,klt+stereo",
-        help="comma-separated: zero, constvel, klt, each also as +depth or +stereo",
+        help="comma-separated: zero, constvel, klt, each also as +depth or +stereo; etramamba and "
+        "transformer (each --checkpoint of that backbone, named <family>+depth or <family>+stereo)",
+    )
+    t.add_argument(
+        "--checkpoint",
+        type=Path,
+        action="append",
+        default=[],
+        help="a trained model (repeatable); default with etramamba: the shipped checkpoints/small_*/model.pt",
     )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
@@ -37,8 +46,22 @@ def run_tracking(args: argparse.Namespace) -> None:
         image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
         write_png(args.out / "plots" / f"{seq.id}.png", image)
 
-    results = evaluate(args.dataset, args.split, methods, args.out, on_sequence=draw)
+    checkpoints = args.checkpoint or (shipped_checkpoints() if "etramamba" in methods else [])
+    results = evaluate(args.dataset, args.split, methods, args.out, on_sequence=draw, checkpoints=checkpoints)
     table = results_table(results, load_manifest(args.dataset)["name"])
     write_text_atomic(args.out / "table.md", table)
     print(table)
     print(f"wrote {args.out / 'results.json'}, {args.out / 'table.md'}, predictions/ and plots/")
+
+
+def shipped_checkpoints() -> list[Path]:
+    """The small mono+depth and stereo models in ``checkpoints/`` of the checkout; an error if missing."""
+    root = Path(__file__).resolve().parents[2] / "checkpoints"
+    paths = [root / "small_mono" / "model.pt", root / "small_stereo" / "model.pt"]
+    missing = [str(p) for p in paths if not p.is_file()]
+    if missing:
+        raise EtsimError(
+            f"no shipped checkpoint at {', '.join(missing)}; pass --checkpoint or train one with "
+            "`etsim train --config small_mono` (checkpoints/README.md)"
+        )
+    return paths

@@ -13,6 +13,7 @@ of that step: a tracker is judged on what it would report, not excused for a mis
 
 from __future__ import annotations
 
+import functools
 import itertools
 import json
 from collections.abc import Callable
@@ -26,14 +27,18 @@ from etsim.data.manifest import load_manifest
 from etsim.data.scene_file import SceneFile
 from etsim.errors import ConfigError, EtsimError
 from etsim.eval.baselines import BASELINES
+from etsim.eval.learned import LearnedTracker
 from etsim.eval.metrics import mean_over_sequences, metrics_2d, metrics_3d, rows_from_tracks
 from etsim.eval.trackers import PointTracker, Sensor, run_tracker
 from etsim.events.types import to_us
 from etsim.files import atomic_path, write_text_atomic
 from etsim.geometry import backproject, transform_points
+from etsim.models.etramamba import ETraMamba
+from etsim.train.checkpoint import load_model
 
-#: Methods that need a trained model; they come with the model and training issue.
-LEARNED = ("etramamba", "transformer")
+#: Method families that need a trained checkpoint; each checkpoint becomes ``<family>+depth`` (a mono+depth
+#: model) or ``<family>+stereo``, the family named by its backbone.
+LEARNED = {"mamba": "etramamba", "transformer": "transformer"}
 
 
 @dataclass(frozen=True)
@@ -51,13 +56,40 @@ class SequenceInputs:
     gt_xyz_cam: np.ndarray  # (T, N, 3)
 
 
-def method_factory(name: str):
-    """The constructor of method ``name``; learned methods are refused with what they need."""
-    if name in LEARNED:
-        raise ConfigError(f"method {name!r} needs a trained checkpoint, which this build cannot make yet")
-    if name not in BASELINES:
-        raise ConfigError(f"unknown method {name!r}; available: {', '.join(BASELINES)}")
-    return BASELINES[name]
+def learned_method_name(model: ETraMamba) -> str:
+    """``etramamba+depth``, ``etramamba+stereo``, ``transformer+depth`` ... from a model's config."""
+    return f"{LEARNED[model.cfg.backbone]}+{'stereo' if model.cfg.stereo else 'depth'}"
+
+
+def resolve_methods(methods: list[str], checkpoints: list[Path]) -> dict[str, Callable[[], PointTracker]]:
+    """Constructors by method name: the baselines asked for, and every checkpoint's tracker.
+
+    A learned family in ``methods`` (``etramamba``, ``transformer``) selects the checkpoints of that
+    backbone; asking for one without a checkpoint of it is an error that says what to pass.
+    """
+    out: dict[str, Callable[[], PointTracker]] = {}
+    models = {}
+    for path in checkpoints:
+        model, _ = load_model(path)
+        name = learned_method_name(model)
+        if name in models:
+            raise ConfigError(
+                f"checkpoints {models[name][0]} and {path} are both {name}; pass one of each kind"
+            )
+        models[name] = (path, model)
+    for name in methods:
+        if name in LEARNED.values():
+            chosen = {m: pm for m, pm in models.items() if m.split("+")[0] == name}
+            if not chosen:
+                raise ConfigError(f"method {name!r} needs --checkpoint with a trained {name} model")
+            for method, (_, model) in chosen.items():
+                out[method] = functools.partial(LearnedTracker, model, method)
+        elif name in BASELINES:
+            out[name] = BASELINES[name]
+        else:
+            known = ", ".join([*BASELINES, *LEARNED.values()])
+            raise ConfigError(f"unknown method {name!r}; available: {known}")
+    return out
 
 
 def load_sequence(root: Path, entry: dict) -> SequenceInputs:
@@ -94,12 +126,12 @@ def load_sequence(root: Path, entry: dict) -> SequenceInputs:
 
 
 def run_method(tracker: PointTracker, seq: SequenceInputs, name: str) -> dict[str, np.ndarray]:
-    """Track the sequence's first-step GT positions through all its steps."""
+    """Track the sequence's first-step GT positions through all its steps (learned ones offline)."""
     stereo = name.endswith("+stereo")
     if stereo and seq.events_right is None:
         raise EtsimError(f"method {name} needs stereo, but sequence {seq.id} is mono")
-    return run_tracker(
-        tracker,
+    run = tracker.track if isinstance(tracker, LearnedTracker) else functools.partial(run_tracker, tracker)
+    return run(
         seq.gt_xy[0],
         seq.ref_gray,
         seq.timestamps,
@@ -152,17 +184,19 @@ def evaluate(
     methods: list[str],
     out: Path,
     on_sequence: Callable[[SequenceInputs, dict[str, dict]], None] | None = None,
+    checkpoints: list[Path] = (),
 ) -> dict:
     """Run every method on every sequence of ``split``; write predictions and ``results.json``.
 
+    ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`).
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
-    factories = {name: method_factory(name) for name in methods}
+    factories = resolve_methods(methods, list(checkpoints))
     entries = [s for s in load_manifest(root)["sequences"] if s["split"] == split]
     if not entries:
         raise EtsimError(f"{root}: no sequences in split {split!r}")
-    per_method: dict[str, dict[str, dict]] = {name: {} for name in methods}
+    per_method: dict[str, dict[str, dict]] = {name: {} for name in factories}
     for entry in tqdm(entries, desc=f"eval {split}", unit="seq", disable=None):
         seq = load_sequence(root, entry)
         preds = {}

@@ -40,6 +40,9 @@ class ModelConfig(StrictModel):
     cnn_strides: tuple[int, ...] = pydantic.Field(
         (1, 1, 1), min_length=1, description="stride of each convolution (the paper: all 1)"
     )
+    cnn_pool: int = pydantic.Field(
+        1, ge=1, description="the patch CNN pools to a cnn_pool x cnn_pool grid (the paper: 1, global)"
+    )
     corr_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the correlation MLP")
     pos_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the position MLP")
     fusion_hidden: int = pydantic.Field(512, ge=1, description="hidden width of the mono+depth fusion MLP")

@@ -67,8 +67,8 @@ class ETraMamba(nn.Module):
         super().__init__()
         self.cfg = cfg
         d = cfg.d_model
-        self.patch_cnn = PatchCNN(cfg.input_channels, cfg.cnn_channels, cfg.cnn_strides, d)
-        self.ref_cnn = PatchCNN(1, cfg.cnn_channels, cfg.cnn_strides, d)
+        self.patch_cnn = PatchCNN(cfg.input_channels, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
+        self.ref_cnn = PatchCNN(1, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.affine = AffinePredictor(d, cfg.affine_hidden)
         self.corr_mlp = mlp((3 if cfg.stereo else 4, cfg.corr_hidden, d), final_relu=True)
         self.pos_mlp = mlp((2, cfg.pos_hidden, d), final_relu=False)
@@ -105,7 +105,7 @@ class ETraMamba(nn.Module):
         else:
             disparity = None
             depth = inp.depth_m if inp.depth_m is not None else self._depth_at(depth_maps, xy)
-        ref = self._reference(inp)
+        ref = None
         scale = xy.new_tensor([W, H])
         out = []
         for k in range(iterations or cfg.iterations):
@@ -113,8 +113,8 @@ class ETraMamba(nn.Module):
             disparity = disparity.detach() if disparity is not None else None
             if k == 0 or cfg.resample:
                 local, rho, local_right = self._appearance(images, depth_maps, right, xy, disparity)
-                if k == 0:
-                    ref = ref(local)
+                if ref is None:
+                    ref = self._reference(inp, local)
             corr = self.corr_mlp(self._correlation(rho, xy, depth))
             pos = self.pos_mlp(xy / scale) if cfg.position_encoding else 0.0
             if cfg.stereo:
@@ -168,20 +168,14 @@ class ETraMamba(nn.Module):
             local_right = self.patch_cnn(right_patches)
         return local, rho, local_right
 
-    def _reference(self, inp: WindowInputs):
-        """A function of the window's patch features giving the template features (B, 1, N, d).
+    def _reference(self, inp: WindowInputs, local: torch.Tensor) -> torch.Tensor:
+        """Template features (B, 1, N, d): the ``ref_gray`` square at each query, affinely warped.
 
-        The template is the ``patch_size`` square of ``ref_gray`` at each query; the affine predictor sees
-        its features and the window's mean event features, and the warped template is encoded again.
+        The warp comes from the window's mean event features (:class:`AffinePredictor`).
         """
-        size = self.cfg.patch_size
-        ref0 = self.ref_cnn(extract_patches(inp.ref_gray, inp.queries, size))  # (B, N, d)
-
-        def encode(local: torch.Tensor) -> torch.Tensor:
-            warps = self.affine(local.mean(dim=1), ref0)  # (B, N, 2, 2)
-            return self.ref_cnn(affine_patches(inp.ref_gray, inp.queries, warps, size))[:, None]
-
-        return encode
+        warps = self.affine(local.mean(dim=1))  # (B, N, 2, 2)
+        patches = affine_patches(inp.ref_gray, inp.queries, warps, self.cfg.patch_size)
+        return self.ref_cnn(patches)[:, None]
 
     def _depth_at(self, depth_maps: torch.Tensor, xy: torch.Tensor) -> torch.Tensor:
         """Metric depth (B, T, N) read bilinearly from the normalised depth maps (B T, 1, H, W) at ``xy``."""

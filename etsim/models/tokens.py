@@ -14,13 +14,22 @@ from torch import nn
 
 
 class PatchCNN(nn.Module):
-    """3x3 Conv-BN-ReLU stages then global average pooling: one feature vector per patch (supp. §A.2).
+    """3x3 Conv-BN-ReLU stages then average pooling to a ``pool`` x ``pool`` grid: one vector per patch.
 
-    The paper's stages keep the 31 x 31 resolution (stride 1); a stride of 2 per stage is the CPU-sized
-    variant. A linear projection follows only when the last stage's width differs from ``d_model``.
+    The paper's stages keep the 31 x 31 resolution (stride 1) and pool globally (``pool`` 1, supp. §A.2);
+    the CPU-sized variant strides by 2 per stage and keeps a 4 x 4 grid, whose flattened cells tell where
+    in the patch the structure lies (a global pool forgets it). A linear projection follows whenever the
+    pooled size differs from ``d_model``.
     """
 
-    def __init__(self, in_channels: int, channels: tuple[int, ...], strides: tuple[int, ...], d_model: int):
+    def __init__(
+        self,
+        in_channels: int,
+        channels: tuple[int, ...],
+        strides: tuple[int, ...],
+        d_model: int,
+        pool: int = 1,
+    ):
         super().__init__()
         layers: list[nn.Module] = []
         c_in = in_channels
@@ -31,9 +40,10 @@ class PatchCNN(nn.Module):
                 nn.ReLU(inplace=True),
             ]
             c_in = c_out
-        layers.append(nn.AdaptiveAvgPool2d(1))
+        layers.append(nn.AdaptiveAvgPool2d(pool))
         self.net = nn.Sequential(*layers)
-        self.proj = nn.Identity() if c_in == d_model else nn.Linear(c_in, d_model)
+        pooled = c_in * pool * pool
+        self.proj = nn.Identity() if pooled == d_model else nn.Linear(pooled, d_model)
 
     def forward(self, patches: torch.Tensor) -> torch.Tensor:
         """Features (..., d_model) of patches (..., C, P, P)."""
@@ -53,21 +63,23 @@ def mlp(sizes: tuple[int, ...], final_relu: bool) -> nn.Sequential:
 
 
 class AffinePredictor(nn.Module):
-    """A 2x2 warp of the reference template per token, from the event and template features; identity at init.
+    """A 2x2 warp of a point's reference template from its event features; identity at init.
 
     The last layer starts at zero, so the first steps of training see the plain template (supp. §A.2's
     "learned affine alignment"); the warp handles scale and rotation, the patch stays centred on the point.
+    It reads the event features only, so the reference CNN runs once per point and window (what the
+    paper's FLOP count implies).
     """
 
     def __init__(self, d_model: int, hidden: int):
         super().__init__()
-        self.net = mlp((2 * d_model, hidden, 4), final_relu=False)
+        self.net = mlp((d_model, hidden, 4), final_relu=False)
         nn.init.zeros_(self.net[-1].weight)
         nn.init.zeros_(self.net[-1].bias)
 
-    def forward(self, local: torch.Tensor, ref: torch.Tensor) -> torch.Tensor:
+    def forward(self, local: torch.Tensor) -> torch.Tensor:
         """Warp matrices (..., 2, 2) = I + a small learned residual."""
-        delta = self.net(torch.cat([local, ref], dim=-1)).reshape(*local.shape[:-1], 2, 2)
+        delta = self.net(local).reshape(*local.shape[:-1], 2, 2)
         return torch.eye(2, dtype=delta.dtype, device=delta.device) + delta
 
 

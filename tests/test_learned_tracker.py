@@ -1,0 +1,149 @@
+"""The streaming E-TraMamba tracker: its window schedule, initialisation, outputs, and its use in the eval."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+import torch
+
+from etsim.cli.main import main
+from etsim.errors import EtsimError
+from etsim.eval.learned import LearnedTracker
+from etsim.eval.trackers import Sensor
+from etsim.events.types import make_events
+from etsim.models.config import ModelConfig
+from etsim.models.etramamba import ETraMamba, Prediction, backproject
+from etsim.train.checkpoint import save_checkpoint
+from etsim.train.windows import extrapolate_half
+
+H, W, N, T = 40, 50, 3, 27
+K = np.array([[40.0, 0, (W - 1) / 2], [0, 40.0, (H - 1) / 2], [0, 0, 1]])
+
+
+class _Oracle(torch.nn.Module):
+    """A stand-in model: answers window ``i`` of the expected schedule with the truth, recording its inputs.
+
+    If the tracker ran other windows than ``SCHEDULE`` (other lengths, or another order), the lengths
+    would not match or the truth would land on the wrong steps, and the tracked output would be wrong.
+    """
+
+    def __init__(self, cfg: ModelConfig, truth: np.ndarray):
+        super().__init__()
+        self.cfg, self.truth, self.calls = cfg, truth, []
+        self.anchor = torch.nn.Parameter(torch.zeros(()))
+
+    def forward(self, inp, iterations=None):
+        lo, hi = SCHEDULE[len(self.calls)]
+        assert inp.xy.shape[1] == hi - lo
+        self.calls.append(inp.xy[0].double().numpy().copy())
+        xy = torch.as_tensor(self.truth[lo:hi], dtype=torch.float32)[None]
+        depth = torch.full(xy.shape[:3], 2.0)
+        return [Prediction(xy, depth, backproject(xy, depth, inp.intrinsics), torch.full(depth.shape, 3.0))]
+
+
+#: The partial first window, full windows at stride 6, then the tail after the last full window (T = 27).
+SCHEDULE = [(0, 6), (0, 12), (6, 18), (12, 24), (15, 27)]
+
+
+def _inputs():
+    rng = np.random.default_rng(0)
+    t = np.arange(T) / 240.0
+    truth = np.stack(
+        [np.array([[10.0, 10.0], [25.0, 20.0], [40.0, 30.0]]) + [1.5 * k, 0.5 * k] for k in range(T)]
+    )
+    truth[..., 0] = np.clip(truth[..., 0], 0, W - 1)
+    events = [
+        make_events(
+            rng.integers(0, W, 50),
+            rng.integers(0, H, 50),
+            np.full(50, int(t[k] * 1e6) - 1),
+            rng.random(50) < 0.5,
+        )
+        for k in range(T)
+    ]
+    depths = np.full((T, H, W), 2.0, np.float32)
+    return t, truth, events, depths
+
+
+def test_windows_follow_the_sliding_schedule_and_start_from_the_spline():
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t, truth, events, depths = _inputs()
+    model = _Oracle(cfg, truth)
+    out = LearnedTracker(model).track(
+        truth[0], np.zeros((H, W), np.float32), t, events, Sensor(K, W, H), depths=depths
+    )
+    assert len(model.calls) == len(SCHEDULE)
+    first, second = model.calls[:2]
+    np.testing.assert_allclose(first, np.repeat(truth[:1], 6, axis=0))  # every step starts at the query
+    np.testing.assert_allclose(second[:6], truth[:6], atol=1e-5)  # refined half from the first window
+    np.testing.assert_allclose(second, extrapolate_half(truth[:6], 12), atol=1e-4)
+    np.testing.assert_allclose(out["xy"], truth, atol=1e-5)  # every step holds the latest window's answer
+    np.testing.assert_allclose(out["confidence"], 1 / (1 + np.exp(-3.0)), atol=1e-6)
+    np.testing.assert_allclose(out["xyz_cam"][..., 2], 2.0, atol=1e-6)
+    np.testing.assert_allclose(out["xyz_cam"][..., 0], (truth[..., 0] - K[0, 2]) / K[0, 0] * 2.0, atol=1e-4)
+
+
+def test_streaming_steps_return_extrapolations_between_windows():
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t, truth, events, depths = _inputs()
+    tracker = LearnedTracker(_Oracle(cfg, truth))
+    tracker.init(
+        truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), depth=depths[0], events=events[0]
+    )
+    states = [tracker.step(events[k], t[k], depth=depths[k]) for k in range(1, 14)]
+    np.testing.assert_allclose(states[4].xy, truth[5], atol=1e-5)  # step 5 ends the first window
+    np.testing.assert_allclose(states[10].xy, truth[11], atol=1e-5)  # step 11 ends [0, 12)
+    np.testing.assert_allclose(states[11].xy, extrapolate_half(truth[6:12], 7)[-1], atol=1e-4)  # step 12
+
+
+def test_tracker_errors_name_what_is_missing():
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t, truth, events, depths = _inputs()
+    tracker = LearnedTracker(_Oracle(cfg, truth))
+    with pytest.raises(EtsimError, match="step\\(\\) called before init"):
+        tracker.step(events[1], t[1], depth=depths[1])
+    with pytest.raises(EtsimError, match="needs a depth map"):
+        tracker.init(truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), events=events[0])
+    tracker.init(
+        truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), depth=depths[0], events=events[0]
+    )
+    with pytest.raises(EtsimError, match="needs the depth map"):
+        tracker.step(events[1], t[1])
+    with pytest.raises(EtsimError, match="must increase"):
+        tracker.step(events[1], t[0], depth=depths[1])
+    stereo = LearnedTracker(_Oracle(cfg.model_copy(update={"mode": "stereo"}), truth))
+    with pytest.raises(EtsimError, match=r"needs Sensor\.baseline and events_right"):
+        stereo.init(truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), events=events[0])
+
+
+def test_eval_runs_trained_checkpoints(ci_dataset, tmp_path):
+    """`etsim eval tracking` with a mono+depth and a stereo checkpoint scores both, with 3D metrics."""
+    tiny = {
+        "d_model": 16,
+        "d_state": 4,
+        "groups": 1,
+        "cnn_channels": (8,),
+        "cnn_strides": (2,),
+        "cnn_pool": 2,
+    }
+    paths = []
+    for mode in ("mono_depth", "stereo"):
+        torch.manual_seed(0)
+        cfg = ModelConfig(mode=mode, **tiny)
+        paths.append(
+            save_checkpoint(
+                tmp_path / f"{mode}.pt",
+                {"model": ETraMamba(cfg).state_dict(), "model_config": cfg.model_dump(mode="json")},
+            )
+        )
+    out = tmp_path / "eval"
+    args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(out), "--methods", "etramamba,klt"]
+    assert main([*args, "--checkpoint", str(paths[0]), "--checkpoint", str(paths[1])]) == 0
+    results = json.loads((out / "results.json").read_text())["methods"]
+    assert set(results) == {"etramamba+depth", "etramamba+stereo", "klt"}
+    for name in ("etramamba+depth", "etramamba+stereo"):
+        mean = results[name]["mean"]
+        assert 0 <= mean["FA_5px"] <= 1 and np.isfinite(mean["RMSE_3D"])
+    assert "etramamba+stereo" in (out / "table.md").read_text()
