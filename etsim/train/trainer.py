@@ -198,6 +198,10 @@ def train(
     if dd.main:
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(out / "config.yaml", dump_yaml(cfg))
+        tqdm.write(
+            f"training {cfg.model} on {len(train_ds)} windows ({n_steps} steps per epoch) with {dd.world} "
+            f"process{'es' if dd.world > 1 else ''} on {device}; run directory {out}"
+        )
 
     def payload() -> dict:
         return {
@@ -288,7 +292,7 @@ def _load_state(out: Path, cfg: TrainConfig) -> dict:
     state = load_checkpoint(path)
     saved = validate(TrainConfig, state.get("train_config"), f"{path}: train_config")
     if saved != cfg:
-        diff = [k for k in cfg.model_fields if getattr(saved, k) != getattr(cfg, k)]
+        diff = [k for k in type(cfg).model_fields if getattr(saved, k) != getattr(cfg, k)]
         raise EtsimError(
             f"{path}: was trained with a different config (fields {', '.join(diff)}); cannot resume"
         )
