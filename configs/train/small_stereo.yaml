@@ -2,9 +2,10 @@
 # (etsim dataset generate --config small --out out/datasets/small). Validation: the last 3 train scenes.
 # CPU budget, so not the paper's optimiser settings: lr 1e-3 (not 1e-4) and batch 4 (not 16), i.e. 4x the
 # optimiser steps for the same compute; at batch 16 the first 56 steps did not move the validation error.
+# 25 epochs (mono: 35): what the session's CPU time allowed.
 model: small_stereo
 dataset: out/datasets/small
-epochs: 35
+epochs: 25
 batch_size: 4
 lr: 1.0e-3
 lr_min: 1.0e-6

@@ -12,7 +12,7 @@ from etsim.errors import ConfigError
 from etsim.resources import data_dir
 
 #: The configurations shipped in ``configs/model/``.
-PRESETS = ("paper_mono", "paper_stereo", "small_mono", "small_stereo")
+PRESETS = ("paper_mono", "paper_stereo", "small_mono", "small_stereo", "small_mono_transformer")
 
 
 class ModelConfig(StrictModel):

@@ -21,6 +21,8 @@ from etsim.models.heads import BinHead, ScalarHead
 from etsim.models.refinement import build_backbone
 from etsim.models.tokens import AffinePredictor, PatchCNN, affine_patches, mlp
 
+#: Width of the disparity head's prior around the current disparity, px (see BinHead.forward).
+DISPARITY_PRIOR_PX = 4.0
 #: Smallest disparity turned into depth, px: keeps Z = fx b / d finite for points at infinity.
 MIN_DISPARITY_PX = 0.5
 
@@ -131,7 +133,7 @@ class ETraMamba(nn.Module):
                 tokens = group(tokens)
             xy = xy + torch.stack([self.x_head(tokens), self.y_head(tokens)], dim=-1)
             if cfg.stereo:
-                disparity = self.disparity_head(tokens)
+                disparity = self.disparity_head(tokens, prior=disparity, prior_sigma=DISPARITY_PRIOR_PX)
                 depth = fx * inp.baseline.reshape(B, 1, 1) / disparity.clamp(min=MIN_DISPARITY_PX)
             else:
                 depth = (depth + self.depth_head(tokens)).clamp(*cfg.depth_range_m)

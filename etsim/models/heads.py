@@ -16,9 +16,20 @@ class BinHead(nn.Module):
         self.net = mlp((d_model, hidden, bins), final_relu=False)
         self.register_buffer("centres", torch.linspace(lo, hi, bins), persistent=False)
 
-    def forward(self, tokens: torch.Tensor) -> torch.Tensor:
-        """The expected value (...,) under the softmax of the bins."""
-        return torch.softmax(self.net(tokens), dim=-1) @ self.centres.to(tokens.dtype)
+    def forward(
+        self, tokens: torch.Tensor, prior: torch.Tensor | None = None, prior_sigma: float = 1.0
+    ) -> torch.Tensor:
+        """The expected value (...,) under the softmax of the bins.
+
+        ``prior`` (...,) adds the log of a Gaussian of width ``prior_sigma`` around it to the logits, so
+        the head starts at the current estimate and learns a refinement (the disparity head: without it,
+        its absolute output starts mid-range, tens of pixels off, and its softmax saturates on one bin).
+        """
+        logits = self.net(tokens)
+        if prior is not None:
+            c = self.centres.to(tokens.dtype)
+            logits = logits - 0.5 * ((c - prior[..., None]) / prior_sigma) ** 2
+        return torch.softmax(logits, dim=-1) @ self.centres.to(tokens.dtype)
 
 
 class ScalarHead(nn.Module):

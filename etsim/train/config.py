@@ -12,7 +12,7 @@ from etsim.errors import ConfigError
 from etsim.resources import data_dir
 
 #: The training configurations shipped in ``configs/train/``.
-PRESETS = ("small_mono", "small_stereo", "paper_mono", "paper_stereo")
+PRESETS = ("small_mono", "small_stereo", "small_mono_transformer", "paper_mono", "paper_stereo")
 
 
 class TrainConfig(StrictModel):

@@ -31,6 +31,7 @@ from etsim.models.config import load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs
 from etsim.models.loss import CONFIDENCE_RADIUS_PX, Targets, track_loss
 from etsim.models.mamba import param_groups
+from etsim.train.card import model_card
 from etsim.train.checkpoint import load_checkpoint, save_checkpoint
 from etsim.train.config import TrainConfig
 from etsim.train.windows import LengthBatches, TrainWindows, WindowSpec
@@ -269,6 +270,9 @@ def train(
             )
         if stop:
             return out / "model.pt"
+    if dd.main:
+        kept = load_checkpoint(out / "model.pt")["metrics"]
+        write_text_atomic(out / "card.md", model_card(cfg, model_cfg, history, kept, str(device)))
     if dd.world > 1:
         dist.barrier()
     return out / "model.pt"
