@@ -3,8 +3,8 @@
 The tracker is :class:`etsim.eval.baselines.KLT` wrapped in :func:`~etsim.eval.baselines.with_depth_lookup`
 (mono+depth) or :func:`~etsim.eval.baselines.with_stereo_matching` (stereo). It takes event arrays; the
 observation holds the step's SBT-Max tensor, which keeps the latest event of every (bin, polarity, pixel),
-so :func:`events_from_sbt` turns it back into those events: the event frames KLT sees then count, per
-pixel, the bins with an ON event minus those with an OFF event.
+so :func:`~etsim.events.representations.events_from_sbt` turns it back into those events: the event
+frames KLT sees then count, per pixel, the bins with an ON event minus those with an OFF event.
 
 Features start as Shi-Tomasi corners of the reference gray frame. When fewer than ``redetect_below`` of
 the slots hold a tracked feature with a usable 3D point, new corners of the current event frame (away from
@@ -16,51 +16,16 @@ from __future__ import annotations
 
 from typing import Any
 
-import cv2
 import numpy as np
 
 from agents.base import Agent, features_action
+from agents.detection import corners, free_mask
 from etsim.errors import EtsimError
 from etsim.eval.baselines import KLT, event_image, with_depth_lookup, with_stereo_matching
 from etsim.eval.trackers import PointTracker, Sensor, TrackStep
-from etsim.events.types import make_events, to_us
-
-#: Shi-Tomasi corner quality relative to the strongest corner, and the structure-tensor window.
-CORNER_QUALITY = 0.01
-CORNER_BLOCK = 3
-
-
-def events_from_sbt(tensor: np.ndarray, t0_us: int, t1_us: int) -> np.ndarray:
-    """The events an SBT-Max tensor (2 B, H, W) of ``[t0_us, t1_us)`` keeps, time-sorted (EVENT_DTYPE).
-
-    Channel ``2 b + p`` holds ``(t - t0) / (t1 - t0)`` of the latest event in bin ``b`` of polarity ``p``;
-    an event exactly at ``t0`` stores 0 like an empty cell and is not recovered.
-    """
-    c, y, x = np.nonzero(tensor)
-    t = t0_us + np.rint(tensor[c, y, x].astype(np.float64) * (t1_us - t0_us)).astype(np.int64)
-    t = np.minimum(t, t1_us - 1)
-    order = np.argsort(t, kind="stable")
-    return make_events(x[order], y[order], t[order], (c[order] % 2) == 1)
-
-
-def corners(image: np.ndarray, n: int, min_distance_px: float, mask: np.ndarray | None = None) -> np.ndarray:
-    """Up to ``n`` Shi-Tomasi corners (K, 2) float64 of a uint8 image, outside ``mask == 0``."""
-    if n < 1:
-        return np.zeros((0, 2))
-    found = cv2.goodFeaturesToTrack(
-        image,
-        maxCorners=n,
-        qualityLevel=CORNER_QUALITY,
-        minDistance=min_distance_px,
-        mask=mask,
-        blockSize=CORNER_BLOCK,
-    )
-    return np.zeros((0, 2)) if found is None else found.reshape(-1, 2).astype(np.float64)
-
-
-def display_gray(gray: np.ndarray) -> np.ndarray:
-    """Linear gray (H, W) in [0, 1] as a display-encoded uint8 image (gamma 1/2.2), as a screen shows it."""
-    return np.round(255.0 * np.clip(gray, 0.0, 1.0) ** (1 / 2.2)).astype(np.uint8)
+from etsim.events.representations import events_from_sbt
+from etsim.events.types import to_us
+from etsim.render.frame import display_gray
 
 
 class KLTAgent(Agent):
@@ -137,9 +102,7 @@ class KLTAgent(Agent):
         keep = self._state.confidence > 0
         kept_xy, kept_ids = self._state.xy[keep], self._ids[keep]
         frame = event_image(events, self._sensor)
-        mask = np.full(frame.shape, 255, np.uint8)
-        for x, y in kept_xy:
-            cv2.circle(mask, (round(x), round(y)), round(self.min_distance_px), 0, -1)
+        mask = free_mask(frame.shape, kept_xy, self.min_distance_px)
         new = corners(frame, self.max_features - len(kept_xy), self.min_distance_px, mask)
         xy = np.concatenate([kept_xy, new])
         if not len(xy):

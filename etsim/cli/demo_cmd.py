@@ -1,7 +1,8 @@
-"""``etsim demo``: the main job on the bundled default scene.
+"""``etsim demo``: the main job, ``etsim eval vo`` on the bundled default scene with the shipped small model.
 
-Until the closed-loop VO evaluation exists, it streams the default scene to events (``etsim
-simulate``) and draws some of them.
+The E-TraMamba (``checkpoints/small_mono/model.pt``), KLT and oracle agents each fly one closed-loop
+episode of ``--seconds`` in the default scene with the default sensor (346 x 260 mono+depth, 240 Hz);
+the table is printed and every file of ``etsim eval vo`` lands in ``--out``.
 """
 
 from __future__ import annotations
@@ -9,35 +10,46 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from etsim.cli import simulate_cmd
+from etsim.cli import eval_vo_cmd
+from etsim.envs.evaluation import IMAGE_RATE_HZ
 from etsim.scene.library import DEFAULT_SCENE
-from etsim.viz.contact_sheet import write_png
-from etsim.viz.event_sheet import event_sheet
+
+#: Sim seconds per agent: a few minutes on the 2-core CPU for the three agents.
+DEMO_SECONDS = 4.0
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``demo`` subcommand."""
-    p = sub.add_parser("demo", help=f"simulate events of the default scene ({DEFAULT_SCENE}) and draw them")
-    p.add_argument("--seconds", type=float, default=0.5, help="sim seconds (default 0.5)")
+    p = sub.add_parser(
+        "demo",
+        help=f"closed-loop VO of E-TraMamba, KLT and the oracle in the default scene ({DEFAULT_SCENE})",
+    )
+    p.add_argument(
+        "--seconds", type=float, default=DEMO_SECONDS, help=f"sim seconds (default {DEMO_SECONDS})"
+    )
+    p.add_argument(
+        "--checkpoint", type=Path, help="E-TraMamba model (default: checkpoints/small_mono/model.pt)"
+    )
     p.add_argument("--out", type=Path, default=Path("out/demo"))
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> None:
-    """Simulate the default scene with the default sensor and write a picture of its events."""
-    simulate_cmd.run(
+    """``etsim eval vo --agents etramamba,klt,oracle --scenes <default> --episodes 1`` and its table."""
+    eval_vo_cmd.run_vo(
         argparse.Namespace(
-            scene=DEFAULT_SCENE,
+            agents="etramamba,klt,oracle",
+            scenes=DEFAULT_SCENE,
+            episodes=1,
             seconds=args.seconds,
-            config="default",
-            seed=0,
-            scene_seed=None,
-            tracking_rate=240.0,
-            bound_px=0.5,
-            max_rate=20000.0,
-            gray=False,
             out=args.out,
+            checkpoint=args.checkpoint,
+            stereo=False,
+            config=None,
+            width=None,
+            height=None,
+            seed=0,
+            image_rate=IMAGE_RATE_HZ,
+            no_recording=False,
         )
     )
-    path = write_png(args.out / "events.png", event_sheet(args.out / "events.h5", args.out / "tracking.h5"))
-    print(f"wrote {path}")

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from etsim.cli import eval_vo_cmd
 from etsim.data.manifest import load_manifest
 from etsim.errors import EtsimError
 from etsim.eval.tables import results_table
@@ -36,6 +37,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
+    eval_vo_cmd.add_parser(actions)
 
 
 def run_tracking(args: argparse.Namespace) -> None:

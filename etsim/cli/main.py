@@ -14,10 +14,21 @@ from etsim.cli import (
     scene_cmd,
     simulate_cmd,
     train_cmd,
+    view_cmd,
 )
 from etsim.errors import EtsimError
 
-_COMMANDS = (scene_cmd, render_cmd, events_cmd, simulate_cmd, dataset_cmd, train_cmd, eval_cmd, demo_cmd)
+_COMMANDS = (
+    scene_cmd,
+    render_cmd,
+    events_cmd,
+    simulate_cmd,
+    dataset_cmd,
+    train_cmd,
+    eval_cmd,
+    view_cmd,
+    demo_cmd,
+)
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -236,6 +236,8 @@ class LearnedTracker:
             self._frames[j] = None
             if self.cfg.stereo:
                 self._right[j] = None
+            else:  # refined steps no longer read their depth map: a long stream keeps only a window's
+                self._depths[j] = None
 
     def _state(self, k: int) -> TrackStep:
         """The TrackStep of step ``k`` from the stored estimates."""

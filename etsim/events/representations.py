@@ -13,7 +13,7 @@ from collections.abc import Callable
 import numpy as np
 
 from etsim.errors import ConfigError, EtsimError
-from etsim.events.types import EVENT_DTYPE
+from etsim.events.types import EVENT_DTYPE, make_events
 
 
 def _check_events(events: np.ndarray) -> None:
@@ -89,6 +89,25 @@ def sbt_max(events: np.ndarray, t0: int, t1: int, height: int, width: int, bins:
     idx = _flat_index(window, _bin_channel(window, t0, t1, bins), height, width)
     np.maximum.at(out, idx, (rel / (t1 - t0)).astype(np.float32))
     return out.reshape(2 * bins, height, width)
+
+
+def events_from_sbt(tensor: np.ndarray, t0: int, t1: int) -> np.ndarray:
+    """The events an SBT-Max tensor (2 B, H, W) of ``[t0, t1)`` keeps, time-sorted: :func:`sbt_max`'s inverse.
+
+    Each non-zero cell ``(2 b + p, y, x)`` is the latest event of its bin, polarity and pixel, at
+    ``t0 + round(value * (t1 - t0))`` us; the others of that cell are gone, and an event exactly at ``t0``
+    stores 0 like an empty cell and is not recovered. What an agent sees of the EventVO observation as
+    events (``sbt_max`` of the result is the input again).
+    """
+    flat = tensor.ravel()
+    cell = np.flatnonzero(flat != 0)  # faster than np.nonzero of the 3-D array
+    value = flat[cell]
+    channel, pixel = np.divmod(cell, tensor.shape[1] * tensor.shape[2])
+    y, x = np.divmod(pixel, tensor.shape[2])
+    rel = np.minimum(np.rint(value.astype(np.float64) * (t1 - t0)).astype(np.int64), t1 - t0 - 1)
+    # a window under 65536 us sorts as uint16, which numpy's stable sort does by radix, in linear time
+    order = np.argsort(rel.astype(np.uint16) if t1 - t0 <= 1 << 16 else rel, kind="stable")
+    return make_events(x[order], y[order], t0 + rel[order], (channel[order] % 2) == 1)
 
 
 def polarity_count_stack(

@@ -31,6 +31,15 @@ def linear_gray(rgb: np.ndarray) -> np.ndarray:
     return cv2.transform(linear, LUMA_WEIGHTS[None, :])
 
 
+def display_gray(gray: np.ndarray) -> np.ndarray:
+    """Linear gray (H, W) in [0, 1] as a display-encoded uint8 image (gamma 1/2.2), as a screen shows it.
+
+    What corner detectors and people see of a linear image: the encoding spreads dark texture over the
+    8-bit range.
+    """
+    return np.round(255.0 * np.clip(gray, 0.0, 1.0) ** (1 / 2.2)).astype(np.uint8)
+
+
 @dataclass(frozen=True)
 class CameraView:
     """One camera's images at one tick (row 0 is the top of the image)."""

@@ -1,1 +1,1 @@
-"""Pictures for people: contact sheets now; rerun recordings and plots as later layers add them."""
+"""Pictures for people: contact sheets, track and trajectory plots (OpenCV), rerun recordings."""

@@ -5,9 +5,11 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from etsim.render.frame import display_gray
+
 #: BGR colours: ground truth first, then the methods in turn.
-_GT = (60, 200, 60)
-_COLOURS = [(40, 40, 230), (230, 120, 30), (200, 60, 200), (30, 200, 230), (160, 160, 160), (90, 60, 160)]
+GT_COLOUR = (60, 200, 60)
+COLOURS = [(40, 40, 230), (230, 120, 30), (200, 60, 200), (30, 200, 230), (160, 160, 160), (90, 60, 160)]
 
 
 def track_plot(
@@ -15,12 +17,12 @@ def track_plot(
 ) -> np.ndarray:
     """BGR image: the reference frame (display-encoded), GT tracks (green) and each method's, with a key."""
     H, W = ref_gray.shape
-    img = np.round(255 * np.clip(ref_gray, 0, 1) ** (1 / 2.2)).astype(np.uint8)
+    img = display_gray(ref_gray)
     img = cv2.cvtColor(
         cv2.resize(img, (W * scale, H * scale), interpolation=cv2.INTER_NEAREST), cv2.COLOR_GRAY2BGR
     )
-    tracks = [("ground truth", gt_xy, _GT)] + [
-        (name, xy, _COLOURS[i % len(_COLOURS)]) for i, (name, xy) in enumerate(predictions.items())
+    tracks = [("ground truth", gt_xy, GT_COLOUR)] + [
+        (name, xy, COLOURS[i % len(COLOURS)]) for i, (name, xy) in enumerate(predictions.items())
     ]
     for _, xy, colour in tracks:
         for n in range(xy.shape[1]):

@@ -1,0 +1,309 @@
+"""The E-TraMamba agent: the streaming learned tracker on corner queries, with re-detection of lost features.
+
+The tracker is :class:`etsim.eval.learned.LearnedTracker` (sliding windows of ``w`` steps, stride ``w/2``)
+with a checkpoint's model, mono+depth or stereo as the env. It takes event arrays, so each observation's
+SBT-Max tensor goes through :func:`~etsim.events.representations.events_from_sbt` (the tracker's own
+``sbt_max`` of them is the observation again).
+
+Features live in *groups*, one tracker instance per set of queries started together. The first group's
+queries are Shi-Tomasi corners of the reset gray frame, its model reference. A feature is lost for good
+(its id retires) when it leaves the image, its 3D point is unusable, or, once refined, its confidence
+falls under ``min_confidence``; a group with no feature left is dropped. When fewer than
+``redetect_below`` of ``n_queries`` are alive, a new group starts at the current step on corners away
+from the alive features, with new ids. Its model reference (the query patches) is the present as the
+agent knows it: the reset frame's log intensity plus the signed events since, through a high-pass
+complementary filter (Scheerlinck et al., ACCV 2018) that forgets the ghosts of counts SBT-Max lost;
+the env gives no later gray frame. At most ``max_groups`` run: a new group beyond that takes over the
+alive features of the smallest one (same ids) and that one stops.
+
+A feature is sent as valid at its group's first step (the query itself, 3D from the depth map or the
+stereo match) and from the group's first refinement on (``w/2`` steps later); in between the tracker
+only holds the queries' positions, which would tell the VO that nothing moved. A stereo tracker needs
+events to match the queries, so the first group starts at the first step, not at reset.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+
+from agents.base import Agent, features_action
+from agents.detection import corners, free_mask
+from etsim.errors import EtsimError
+from etsim.eval.learned import LearnedTracker
+from etsim.eval.trackers import Sensor, TrackStep
+from etsim.events.config import load_event_config
+from etsim.events.pixel_model import linlog
+from etsim.events.representations import events_from_sbt
+from etsim.events.types import EVENT_DTYPE, to_us
+from etsim.models.etramamba import ETraMamba
+from etsim.render.frame import display_gray
+from etsim.train.checkpoint import load_model
+
+#: The shipped small models (mono+depth, stereo) of the checkout and the training configs that make them.
+CHECKPOINT_DIR = Path(__file__).resolve().parents[1] / "checkpoints"
+DEFAULT_CHECKPOINTS = {
+    False: CHECKPOINT_DIR / "small_mono" / "model.pt",
+    True: CHECKPOINT_DIR / "small_stereo" / "model.pt",
+}
+TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo"}
+#: Features the agent tracks by default (the paper tracks 20 points per sequence).
+DEFAULT_QUERIES = 24
+
+
+def default_checkpoint(stereo: bool) -> Path:
+    """The shipped small checkpoint for a mono+depth or stereo env; an error naming it and its training."""
+    path = DEFAULT_CHECKPOINTS[bool(stereo)]
+    if not path.is_file():
+        name = TRAIN_CONFIGS[bool(stereo)]
+        raise EtsimError(
+            f"{path}: no shipped E-TraMamba checkpoint; train it with `etsim train --config {name}` "
+            f"(writes out/train/{name}/model.pt; copy it to {path}) or pass --checkpoint"
+        )
+    return path
+
+
+class EventImage:
+    """Linear gray of the present from a gray frame and the events since: a high-pass complementary filter.
+
+    Per pixel, the log intensity ``L`` (the pixel model's lin-log) starts at the frame's and, per step of
+    ``dt`` seconds, ``L <- m + (L - m) exp(-cutoff dt) + c_on n_on - c_off n_off`` with ``n_on``, ``n_off``
+    the pixel's ON and OFF cells of the step's SBT-Max tensor and ``m`` the frame's mean ``L``. Without
+    the decay (``cutoff`` 0) it is direct integration, whose errors (events SBT-Max merged, threshold
+    mismatch, noise) pile up as ghosts of the first frame.
+    """
+
+    def __init__(self, gray: np.ndarray, contrast: tuple[float, float], cutoff_rad_s: float, knee_dn: float):
+        self.contrast, self.cutoff_rad_s, self.knee_dn = contrast, cutoff_rad_s, knee_dn
+        gray64 = torch.from_numpy(np.clip(gray, 0.0, 1.0).astype(np.float64))
+        self._log = linlog(gray64, knee_dn).numpy()
+        self._mean = float(self._log.mean())
+
+    def update(self, tensor: np.ndarray, dt: float) -> None:
+        """Add one step's SBT-Max tensor (2 B, H, W) covering ``dt`` seconds."""
+        on = np.count_nonzero(tensor[1::2], axis=0)
+        off = np.count_nonzero(tensor[0::2], axis=0)
+        decay = math.exp(-self.cutoff_rad_s * dt)
+        self._log = (
+            self._mean + (self._log - self._mean) * decay + self.contrast[0] * on - self.contrast[1] * off
+        )
+
+    def gray(self) -> np.ndarray:
+        """The current estimate as linear gray (H, W) float32 in [0, 1] (lin-log inverted)."""
+        knee_log = math.log(self.knee_dn)
+        dn = np.where(
+            self._log > knee_log, np.exp(np.minimum(self._log, 50.0)), self._log * self.knee_dn / knee_log
+        )
+        return np.clip(dn / 255.0, 0.0, 1.0).astype(np.float32)
+
+
+@dataclass
+class _Group:
+    """One tracker instance and its features: ids, which are alive, steps since its queries, last state."""
+
+    tracker: LearnedTracker
+    ids: np.ndarray  # (n,) int64
+    alive: np.ndarray  # (n,) bool
+    state: TrackStep
+    steps: int = 0
+
+    @property
+    def refined(self) -> bool:
+        """Whether the tracker's first window has run (``stride`` steps including the queries')."""
+        return self.steps + 1 >= self.tracker.stride
+
+
+class ETraMambaAgent(Agent):
+    """E-TraMamba on Shi-Tomasi queries with re-detection (module docstring); mono+depth or stereo.
+
+    Args:
+        checkpoint: a model file of ``etsim train``; None: the shipped small one for the env's mode.
+        max_features: the env's feature slots M.
+        n_queries: features tracked at most (at most ``max_features``). The model's cost grows with it:
+            24 points run at about 17 ms per step with the small model at 240 Hz on a busy 2-core CPU
+            (benchmarks/env.py), enough for the VO's 8-inlier minimum after losses.
+        redetect_below: re-detect when fewer than this share of ``n_queries`` are alive.
+        min_confidence: a refined feature under this confidence is lost.
+        min_distance_px: least distance between two features (corner detection).
+        border_px: features start this far inside the image and are lost closer than ``1`` px to its edge.
+        max_groups: tracker instances at most (each model call has a fixed cost, about a third of a
+            24-point window's on the CPU).
+        max_depth_m: a feature farther than this is unusable.
+        events: the event preset (or config path) whose nominal thresholds the event image assumes.
+        cutoff_rad_s: the event image's high-pass cutoff.
+        device: torch device of the model.
+    """
+
+    name = "etramamba"
+
+    def __init__(
+        self,
+        checkpoint: str | Path | None = None,
+        *,
+        max_features: int = 64,
+        n_queries: int = DEFAULT_QUERIES,
+        redetect_below: float = 0.5,
+        min_confidence: float = 0.3,
+        min_distance_px: float = 5.0,
+        border_px: int = 8,
+        max_groups: int = 2,
+        max_depth_m: float = 50.0,
+        events: str = "default",
+        cutoff_rad_s: float = 10.0,
+        device: str = "cpu",
+    ) -> None:
+        n_queries = min(n_queries, max_features)
+        if not (1 <= n_queries <= max_features) or not 0 <= redetect_below <= 1 or max_groups < 1:
+            raise EtsimError(
+                f"ETraMambaAgent: need 1 <= n_queries <= max_features, 0 <= redetect_below <= 1 and "
+                f"max_groups >= 1, got n_queries={n_queries}, max_features={max_features}, "
+                f"redetect_below={redetect_below}, max_groups={max_groups}"
+            )
+        if not 0 <= min_confidence < 1 or min_distance_px <= 0 or border_px < 0 or max_depth_m <= 0:
+            raise EtsimError(
+                f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
+                f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
+            )
+        self.checkpoint = None if checkpoint is None else Path(checkpoint)
+        self.max_features, self.n_queries, self.redetect_below = max_features, n_queries, redetect_below
+        self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
+        self.max_groups, self.max_depth_m, self.device = max_groups, max_depth_m, device
+        sensor_cfg = load_event_config(events)
+        self._contrast = (sensor_cfg.pos_thres, sensor_cfg.neg_thres)
+        self._knee_dn, self.cutoff_rad_s = sensor_cfg.linlog_knee_dn, cutoff_rad_s
+        self._models: dict[Path, ETraMamba] = {}
+        #: Re-detections of the episode so far (new groups after the first), for logs and tests.
+        self.redetections = 0
+
+    # -- episode ----------------------------------------------------------------------------------
+
+    def _model(self, stereo: bool) -> ETraMamba:
+        """The checkpoint's model (loaded once), checked against the env's mode."""
+        path = self.checkpoint or default_checkpoint(stereo)
+        if path not in self._models:
+            self._models[path] = load_model(path, self.device)[0]
+        model = self._models[path]
+        if model.cfg.stereo != stereo:
+            raise EtsimError(
+                f"{path}: a {model.cfg.mode} model cannot drive a {'stereo' if stereo else 'mono+depth'} env"
+            )
+        return model
+
+    def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:
+        """Detect corners of the reset frame; start their tracker now (mono+depth) or at the first step."""
+        self._sensor, self._t = sensor, float(info["t"])
+        self._stereo = sensor.baseline is not None
+        self._net = self._model(self._stereo)
+        self._image = EventImage(obs["ref_gray"], self._contrast, self.cutoff_rad_s, self._knee_dn)
+        self._groups: list[_Group] = []
+        self._next_id, self.redetections = 1, 0
+        mask = free_mask(obs["ref_gray"].shape, np.zeros((0, 2)), 0, self.border_px)
+        xy = corners(display_gray(obs["ref_gray"]), self.n_queries, self.min_distance_px, mask)
+        if not len(xy):
+            raise EtsimError("ETraMambaAgent: the reference frame has no corners to track")
+        self._queries = (xy, obs["ref_gray"].astype(np.float32))
+        if not self._stereo:
+            empty = np.zeros(0, EVENT_DTYPE)
+            self._start(*self._queries, self._new_ids(len(xy)), depth=obs["depth"], events=empty, right=None)
+            self._queries = None
+        self._fresh = True
+
+    def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> dict[str, np.ndarray]:
+        """Track into this observation (starting, dropping and re-detecting groups); the features action."""
+        if self._fresh:
+            self._fresh = False
+            return self._action()
+        t = float(info["t"])
+        t0_us, t1_us = to_us(self._t), to_us(t)
+        events = events_from_sbt(obs["events"], t0_us, t1_us)
+        right = events_from_sbt(obs["events_right"], t0_us, t1_us) if self._stereo else None
+        depth = obs.get("depth")
+        self._image.update(obs["events"], t - self._t)
+        self._t = t
+        for group in self._groups:
+            group.state = group.tracker.step(events, t, depth=depth, events_right=right)
+            group.steps += 1
+            group.alive &= self._kept(group)
+        self._groups = [g for g in self._groups if g.alive.any()]
+        if self._queries is not None:  # stereo: the first group starts with the first events
+            self._start(*self._queries, self._new_ids(len(self._queries[0])), depth, events, right)
+            self._queries = None
+        elif self._alive() < self.redetect_below * self.n_queries and all(g.refined for g in self._groups):
+            self._redetect(depth, events, right)
+        return self._action()
+
+    # -- internals --------------------------------------------------------------------------------
+
+    def _new_ids(self, n: int) -> np.ndarray:
+        """``n`` ids never used in this episode."""
+        ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)
+        self._next_id += n
+        return ids
+
+    def _start(
+        self,
+        xy: np.ndarray,
+        ref: np.ndarray,
+        ids: np.ndarray,
+        depth: np.ndarray | None,
+        events: np.ndarray,
+        right: np.ndarray | None,
+    ) -> None:
+        """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference."""
+        tracker = LearnedTracker(self._net, device=self.device)
+        state = tracker.init(xy, ref, self._t, self._sensor, depth=depth, events=events, events_right=right)
+        group = _Group(tracker, ids, np.ones(len(ids), bool), state)
+        group.alive &= self._kept(group)
+        self._groups.append(group)
+
+    def _usable(self, state: TrackStep) -> np.ndarray:
+        """(N,) bool: a finite 3D point in front of the camera and closer than ``max_depth_m``."""
+        finite = np.isfinite(state.xyz_cam).all(axis=1)
+        z = np.where(finite, state.xyz_cam[:, 2], 0.0)
+        return finite & (z > 0) & (z < self.max_depth_m)
+
+    def _kept(self, group: _Group) -> np.ndarray:
+        """(N,) bool: the group's features not lost at its current state (module docstring)."""
+        s, xy = self._sensor, group.state.xy
+        inside = np.isfinite(xy).all(axis=1)
+        xy = np.where(inside[:, None], xy, -1.0)
+        inside &= (xy[:, 0] >= 1) & (xy[:, 0] <= s.width - 2) & (xy[:, 1] >= 1) & (xy[:, 1] <= s.height - 2)
+        confident = group.state.confidence >= self.min_confidence if group.refined else True
+        return inside & confident & self._usable(group.state)
+
+    def _alive(self) -> int:
+        """Features alive over all groups."""
+        return int(sum(g.alive.sum() for g in self._groups))
+
+    def _redetect(self, depth: np.ndarray | None, events: np.ndarray, right: np.ndarray | None) -> None:
+        """Start a group on new corners of the event image (taking over the smallest group when full)."""
+        taken = np.concatenate([np.zeros((0, 2))] + [g.state.xy[g.alive] for g in self._groups])
+        gray = self._image.gray()
+        mask = free_mask(gray.shape, taken, self.min_distance_px, self.border_px)
+        new = corners(display_gray(gray), self.n_queries - len(taken), self.min_distance_px, mask)
+        if not len(new):
+            return
+        xy, ids = new, self._new_ids(len(new))
+        while len(self._groups) >= self.max_groups:
+            smallest = min(range(len(self._groups)), key=lambda i: int(self._groups[i].alive.sum()))
+            g = self._groups.pop(smallest)
+            xy, ids = np.concatenate([g.state.xy[g.alive], xy]), np.concatenate([g.ids[g.alive], ids])
+        self._start(xy, gray, ids, depth, events, right)
+        self.redetections += 1
+
+    def _action(self) -> dict[str, np.ndarray]:
+        """The features action: every alive feature, valid at its group's first step and once refined."""
+        ids, xyz, valid = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, bool)]
+        for g in self._groups:
+            ids.append(g.ids[g.alive])
+            xyz.append(g.state.xyz_cam[g.alive])
+            sendable = g.steps == 0 or g.refined
+            valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
+        return features_action(
+            np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features
+        )

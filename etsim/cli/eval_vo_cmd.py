@@ -1,0 +1,99 @@
+"""``etsim eval vo --agents a,b --scenes s,t --episodes N --seconds S --out OUT``: agents in closed-loop VO.
+
+Writes what :func:`etsim.envs.evaluation.evaluate_vo` writes (``results.json``, ``table.md``, per episode
+``gt.tum``, ``est.tum``, ``episode.npz``), plus ``OUT/trajectories.png`` (top view of every episode)
+and ``OUT/<agent>/<episode>/recording.rrd`` (rerun; ``etsim view OUT/<agent>/<episode>`` makes it again).
+"""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+from agents import AGENT_NAMES, default_checkpoint, make_agent
+from etsim.envs.config import load_env_config
+from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
+from etsim.errors import EtsimError
+from etsim.scene.library import DEFAULT_SCENE
+from etsim.viz.contact_sheet import write_png
+from etsim.viz.recording import write_episode_recording
+from etsim.viz.trajectory_plot import trajectory_plot
+
+
+def add_parser(actions: argparse._SubParsersAction) -> None:
+    """Register ``eval vo`` under the ``eval`` command's actions."""
+    v = actions.add_parser(
+        "vo", help="agents in the closed-loop EventVO env: drift table, trajectories, recordings"
+    )
+    v.add_argument(
+        "--agents", default=",".join(AGENT_NAMES), help=f"comma-separated, of {', '.join(AGENT_NAMES)}"
+    )
+    v.add_argument("--scenes", default=DEFAULT_SCENE, help="comma-separated bundled names or scene files")
+    v.add_argument(
+        "--episodes", type=int, default=1, help="episodes per scene and agent (seeds seed, seed+1, ...)"
+    )
+    v.add_argument("--seconds", type=float, default=2.0, help="sim seconds per episode")
+    v.add_argument("--out", type=Path, required=True)
+    v.add_argument(
+        "--checkpoint", type=Path, help="E-TraMamba model (default: the shipped checkpoints/small_*/model.pt)"
+    )
+    v.add_argument("--stereo", action="store_true", help="the stereo env (etsim/EventVOStereo-v0)")
+    v.add_argument("--config", type=Path, help="env config YAML (default: configs/env/default.yaml)")
+    v.add_argument("--width", type=int, help="image width (replaces the config's)")
+    v.add_argument("--height", type=int, help="image height (replaces the config's)")
+    v.add_argument("--seed", type=int, default=0)
+    v.add_argument(
+        "--image-rate", type=float, default=IMAGE_RATE_HZ, help="images per sim second in logs and recordings"
+    )
+    v.add_argument("--no-recording", action="store_true", help="skip the rerun recordings")
+    v.set_defaults(run=run_vo)
+
+
+def _names(text: str, what: str) -> list[str]:
+    """A comma-separated list, non-empty."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise EtsimError(f"--{what}: empty list")
+    return names
+
+
+def run_vo(args: argparse.Namespace) -> dict[str, Any]:
+    """Evaluate, write the trajectory plot and recordings, print the table; return the results."""
+    agents, scenes = _names(args.agents, "agents"), _names(args.scenes, "scenes")
+    unknown = [a for a in agents if a not in AGENT_NAMES]
+    if unknown:
+        raise EtsimError(f"--agents: {', '.join(unknown)} not among {', '.join(AGENT_NAMES)}")
+    checkpoint = args.checkpoint
+    if "etramamba" in agents and checkpoint is None:
+        checkpoint = default_checkpoint(args.stereo)
+    config = load_env_config(args.config).model_dump(mode="json")
+    config.update({k: v for k, v in (("width", args.width), ("height", args.height)) if v is not None})
+    panels: dict[str, dict[str, tuple]] = {}
+
+    def on_episode(log: EpisodeLog, folder: Path) -> None:
+        """Keep the paths for the plot; write the episode's recording."""
+        panels.setdefault(log.episode, {})[log.agent] = (log.T_wc_gt, log.T_wc_est)
+        if not args.no_recording:
+            write_episode_recording(log, folder / "recording.rrd")
+
+    factories = {
+        name: (lambda env, name=name: make_agent(name, env.config.max_features, checkpoint))
+        for name in agents
+    }
+    results = evaluate_vo(
+        factories,
+        scenes,
+        args.out,
+        episodes=args.episodes,
+        seconds=args.seconds,
+        config=config,
+        stereo=args.stereo,
+        seed=args.seed,
+        image_rate_hz=args.image_rate,
+        on_episode=on_episode,
+    )
+    write_png(args.out / "trajectories.png", trajectory_plot(list(panels.items())))
+    print((args.out / "table.md").read_text(), end="")
+    print(f"wrote {args.out / 'results.json'}, table.md, trajectories.png and <agent>/<episode>/ folders")
+    return results

@@ -1,0 +1,364 @@
+"""Closed-loop VO evaluation: agents x scenes x episodes in the EventVO env, drift metrics and files.
+
+:func:`run_logged_episode` plays one episode and keeps what a recording or a table needs
+(:class:`EpisodeLog`); :func:`evaluate_vo` runs every agent on every scene's episodes and writes::
+
+    OUT/results.json                  {"agents": {NAME: {"mean": {...}, "episodes": [{...}]}}, ...}
+    OUT/table.md                      one row per agent (vo_table)
+    OUT/<agent>/<scene>_<i>/gt.tum    true camera poses (TUM), est.tum the estimate, episode.npz the log
+
+Every file is written atomically. Episode ``i`` of every scene runs with seed ``seed + i`` for every
+agent, so agents meet the same sensors; the same seed gives the same results, timings excepted
+(``wall_s_per_sim_s``, ``agent_s_per_sim_s``). Agents are anything with ``name``, ``reset(obs, info,
+sensor)`` and ``act(obs, info)`` (:class:`VOAgent`; the ``agents`` package implements it), made per
+scene by a factory that is given the env (its slots ``config.max_features`` and mode).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, fields
+from pathlib import Path
+from typing import Any, Protocol
+
+import gymnasium as gym
+import numpy as np
+from tqdm import tqdm
+
+import etsim
+from etsim.envs.config import load_env_config
+from etsim.envs.event_vo import EventVOEnv
+from etsim.errors import EtsimError
+from etsim.eval.trackers import Sensor
+from etsim.files import atomic_path, write_text_atomic
+from etsim.vo.metrics import trajectory_metrics
+from etsim.vo.tum import write_tum
+
+#: Images (RGB, events, depth) kept per sim second of an episode log and its recording.
+IMAGE_RATE_HZ = 15.0
+#: Columns of table.md: (key of an episode's metrics, header).
+TABLE_COLUMNS = (
+    ("ATE_rmse_m", "ATE (m)"),
+    ("RPE_trans_m", "RPE (m)"),
+    ("RPE_rot_deg", "RPE (deg)"),
+    ("drift_pct", "drift (%)"),
+    ("rot_drift_deg_per_m", "rot. drift (deg/m)"),
+    ("features_per_step", "features/step"),
+    ("wall_s_per_sim_s", "wall s / sim s"),
+)
+#: Metrics that measure the machine, not the episode: left out of "same seed, same results".
+TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
+
+
+class VOAgent(Protocol):
+    """What the evaluation drives: an ``agents.base.Agent`` in features mode."""
+
+    name: str
+
+    def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:
+        """Start an episode."""
+
+    def act(self, obs: dict[str, np.ndarray], info: dict[str, Any]) -> dict[str, np.ndarray]:
+        """The features action for ``obs``."""
+
+
+AgentFactory = Callable[[EventVOEnv], VOAgent]
+
+
+@dataclass
+class EpisodeLog:
+    """One episode, step ``k`` at the pose time ``t[k]``: poses, VO numbers, features, some images.
+
+    ``features_*`` are the agent's action of step ``k`` and ``oracle_*`` the ground-truth features of the
+    same observation (camera frame, metres, ``M`` slots). Images belong to steps ``image_steps``: the
+    env's ``render()`` (RGB with the previous action's features drawn), the signed event count of the
+    step's SBT-Max tensor (ON cells minus OFF cells) and, mono+depth, the depth reading.
+    """
+
+    agent: str
+    scene: str
+    episode: str
+    seed: int
+    K: np.ndarray  # (3, 3)
+    width: int
+    height: int
+    baseline: float  # m; NaN for mono+depth
+    t: np.ndarray  # (T,) s
+    T_wc_gt: np.ndarray  # (T, 4, 4)
+    T_wc_est: np.ndarray  # (T, 4, 4)
+    drift_m: np.ndarray  # (T,)
+    ate_rmse_m: np.ndarray  # (T,)
+    n_features: np.ndarray  # (T,) int
+    n_inliers: np.ndarray  # (T,) int
+    vo_ok: np.ndarray  # (T,) bool
+    features_ids: np.ndarray  # (T, M) int64
+    features_points: np.ndarray  # (T, M, 3) float32
+    features_valid: np.ndarray  # (T, M) bool
+    oracle_ids: np.ndarray  # (T, M) int64
+    oracle_points: np.ndarray  # (T, M, 3) float32
+    oracle_valid: np.ndarray  # (T, M) bool
+    ref_gray: np.ndarray  # (H, W) float32
+    image_steps: np.ndarray  # (F,) int, indices into t
+    rgb: np.ndarray  # (F, H, W, 3) uint8
+    event_count: np.ndarray  # (F, H, W) int8
+    depth: np.ndarray  # (F, H, W) float16 m; (0, H, W) for stereo
+    terminated: bool
+    wall_s: float
+    agent_s: float
+
+    @property
+    def sim_seconds(self) -> float:
+        """Sim time the episode covered: its steps times the step length."""
+        return float(len(self.t) * (self.t[1] - self.t[0])) if len(self.t) > 1 else 0.0
+
+    def save(self, path: str | Path) -> Path:
+        """Write the log as a compressed ``.npz`` atomically."""
+        arrays = {f.name: np.asarray(getattr(self, f.name)) for f in fields(self)}
+        with atomic_path(path, suffix=".npz") as tmp:
+            np.savez_compressed(tmp, **arrays)
+        return Path(path)
+
+    @classmethod
+    def load(cls, path: str | Path) -> EpisodeLog:
+        """Read a log written by :meth:`save`; an error naming the file and a missing key."""
+        path = Path(path)
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                values = {f.name: data[f.name] for f in fields(cls)}
+        except KeyError as err:
+            raise EtsimError(f"{path}: not an episode log (no array {err})") from None
+        except (OSError, ValueError) as err:
+            raise EtsimError(f"{path}: not a readable episode log ({err})") from None
+        for f in fields(cls):
+            if f.type in ("str", "int", "float", "bool"):
+                values[f.name] = {"str": str, "int": int, "float": float, "bool": bool}[f.type](
+                    values[f.name]
+                )
+        return cls(**values)
+
+
+def run_logged_episode(
+    env: gym.Env,
+    agent: VOAgent,
+    *,
+    seed: int,
+    name: str | None = None,
+    scene: str = "",
+    episode: str = "",
+    image_rate_hz: float = IMAGE_RATE_HZ,
+) -> EpisodeLog:
+    """Play one episode of ``agent`` (logged as ``name``, default its own) in ``env`` and log it.
+
+    The env must be made with ``render_mode="rgb_array"`` (the log keeps its images).
+    """
+    base: EventVOEnv = env.unwrapped
+    if base.render_mode != "rgb_array":
+        raise EtsimError(
+            "run_logged_episode: make the env with render_mode='rgb_array' (the log keeps images)"
+        )
+    every = max(1, round(base.config.tracking_rate_hz / image_rate_hz))
+    rows: dict[str, list] = {
+        k: [] for k in ("t", "gt", "est", "drift", "ate", "nf", "ni", "ok", "act", "oracle")
+    }
+    images: dict[str, list] = {"steps": [], "rgb": [], "events": [], "depth": []}
+    start = time.perf_counter()
+    obs, info = env.reset(seed=seed)
+    clock = time.perf_counter()
+    agent.reset(obs, info, base.sensor)
+    agent_s = time.perf_counter() - clock
+    ref_gray = obs["ref_gray"].copy()
+    oracle, frame, k, terminated = info["oracle"], env.render(), 0, False
+    while True:
+        if k % every == 0:
+            tensor = obs["events"]
+            count = np.count_nonzero(tensor[1::2], axis=0) - np.count_nonzero(tensor[0::2], axis=0)
+            images["steps"].append(k)
+            images["rgb"].append(frame)
+            images["events"].append(count.astype(np.int8))
+            if "depth" in obs:
+                images["depth"].append(obs["depth"].astype(np.float16))
+        clock = time.perf_counter()
+        action = agent.act(obs, info)
+        agent_s += time.perf_counter() - clock
+        obs, _, terminated, truncated, info = env.step(action)
+        rows["t"].append(info["pose_t"])
+        rows["gt"].append(info["T_wc_gt"])
+        rows["est"].append(info["T_wc_est"])
+        rows["drift"].append(info["drift_m"])
+        rows["ate"].append(info["ate_rmse_m"])
+        rows["nf"].append(info["n_features"])
+        rows["ni"].append(info["n_inliers"])
+        rows["ok"].append(info["vo_ok"])
+        rows["act"].append({key: np.asarray(action[key]) for key in ("ids", "points", "valid")})
+        rows["oracle"].append(oracle)
+        oracle, k = info["oracle"], k + 1
+        if terminated or truncated:
+            break
+        frame = env.render() if k % every == 0 else None
+    wall_s = time.perf_counter() - start
+    H, W = base.config.height, base.config.width
+
+    def stack(items: list, key: str, dtype: type) -> np.ndarray:
+        """One field of the actions or oracle features over the steps."""
+        return np.stack([np.asarray(item[key]) for item in items]).astype(dtype)
+
+    return EpisodeLog(
+        agent=agent.name if name is None else name,
+        scene=scene,
+        episode=episode,
+        seed=int(seed),
+        K=np.asarray(base.sensor.K),
+        width=W,
+        height=H,
+        baseline=math.nan if base.sensor.baseline is None else float(base.sensor.baseline),
+        t=np.asarray(rows["t"], np.float64),
+        T_wc_gt=np.stack(rows["gt"]),
+        T_wc_est=np.stack(rows["est"]),
+        drift_m=np.asarray(rows["drift"], np.float64),
+        ate_rmse_m=np.asarray(rows["ate"], np.float64),
+        n_features=np.asarray(rows["nf"], np.int64),
+        n_inliers=np.asarray(rows["ni"], np.int64),
+        vo_ok=np.asarray(rows["ok"], bool),
+        features_ids=stack(rows["act"], "ids", np.int64),
+        features_points=stack(rows["act"], "points", np.float32),
+        features_valid=stack(rows["act"], "valid", bool),
+        oracle_ids=stack(rows["oracle"], "ids", np.int64),
+        oracle_points=stack(rows["oracle"], "points", np.float32),
+        oracle_valid=stack(rows["oracle"], "valid", bool),
+        ref_gray=ref_gray,
+        image_steps=np.asarray(images["steps"], np.int64),
+        rgb=np.stack(images["rgb"]),
+        event_count=np.stack(images["events"]),
+        depth=np.stack(images["depth"]) if images["depth"] else np.zeros((0, H, W), np.float16),
+        terminated=bool(terminated),
+        wall_s=float(wall_s),
+        agent_s=float(agent_s),
+    )
+
+
+def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
+    """The episode's row of results.json: drift metrics, features, VO health, timings."""
+    if len(log.t) < 2:
+        raise EtsimError(f"{log.agent} {log.episode}: the episode ended after {len(log.t)} step(s)")
+    sim_s = log.sim_seconds
+    return {
+        "episode": log.episode,
+        "scene": log.scene,
+        "seed": log.seed,
+        **trajectory_metrics(log.t, log.T_wc_gt, log.T_wc_est),
+        "final_drift_m": float(log.drift_m[-1]),
+        "features_per_step": float(log.n_features.mean()),
+        "inliers_per_step": float(log.n_inliers.mean()),
+        "vo_ok_share": float(log.vo_ok.mean()),
+        "steps": len(log.t),
+        "terminated": log.terminated,
+        "wall_s": log.wall_s,
+        "wall_s_per_sim_s": log.wall_s / sim_s,
+        "agent_s_per_sim_s": log.agent_s / sim_s,
+    }
+
+
+def mean_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Mean over episodes of every numeric metric (NaN-aware; NaN where no episode has a value)."""
+    keys = [k for k, v in rows[0].items() if isinstance(v, int | float) and k != "seed"]
+    out = {}
+    for key in keys:
+        values = np.array([float(r[key]) for r in rows])
+        out[key] = float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
+    return out
+
+
+def evaluate_vo(
+    agents: dict[str, AgentFactory],
+    scenes: list[str],
+    out: str | Path,
+    *,
+    episodes: int = 1,
+    seconds: float = 2.0,
+    config: dict[str, Any] | str | Path | None = None,
+    stereo: bool = False,
+    seed: int = 0,
+    image_rate_hz: float = IMAGE_RATE_HZ,
+    on_episode: Callable[[EpisodeLog, Path], None] | None = None,
+) -> dict[str, Any]:
+    """Run every agent on ``episodes`` episodes of ``seconds`` per scene; write the files of the module doc.
+
+    ``config`` is an env config (dict, YAML path or None for the default) whose ``episode_seconds``
+    ``seconds`` replaces. ``on_episode(log, folder)`` runs after each episode's files are written (the
+    CLI writes its recording there). Returns the results dict written to ``results.json``.
+    """
+    if not agents or not scenes or episodes < 1 or not seconds > 0:
+        raise EtsimError(
+            f"evaluate_vo: need agents, scenes, episodes >= 1 and seconds > 0, got {list(agents)}, "
+            f"{scenes}, {episodes}, {seconds}"
+        )
+    cfg = load_env_config(config).model_copy(update={"episode_seconds": float(seconds)})
+    cfg = load_env_config(cfg.model_dump(mode="json"))  # validated again with the new length
+    out = Path(out)
+    env_id = next(i for i, s in etsim.ENV_IDS.items() if s == stereo)
+    rows: dict[str, list[dict[str, Any]]] = {name: [] for name in agents}
+    total = len(agents) * len(scenes) * episodes * cfg.n_steps
+    with tqdm(total=total, desc="eval vo", unit="step", disable=None) as bar:
+        for scene in scenes:
+            env = gym.make(env_id, scene=scene, config=cfg, render_mode="rgb_array")
+            try:
+                for name, factory in agents.items():
+                    agent = factory(env.unwrapped)
+                    for i in range(episodes):
+                        episode = f"{Path(scene).stem}_{i:03d}"
+                        bar.set_postfix_str(f"{name} {episode}")
+                        log = run_logged_episode(
+                            env,
+                            agent,
+                            seed=seed + i,
+                            name=name,
+                            scene=scene,
+                            episode=episode,
+                            image_rate_hz=image_rate_hz,
+                        )
+                        folder = out / name / episode
+                        write_tum(folder / "gt.tum", log.t, log.T_wc_gt)
+                        write_tum(folder / "est.tum", log.t, log.T_wc_est)
+                        log.save(folder / "episode.npz")
+                        rows[name].append(episode_metrics(log))
+                        if on_episode is not None:
+                            on_episode(log, folder)
+                        bar.update(cfg.n_steps)
+            finally:
+                env.close()
+    results = {
+        "agents": {name: {"mean": mean_metrics(r), "episodes": r} for name, r in rows.items()},
+        "env": env_id,
+        "scenes": list(scenes),
+        "episodes": episodes,
+        "seconds": float(seconds),
+        "seed": seed,
+        "config": cfg.model_dump(mode="json"),
+    }
+    write_text_atomic(out / "results.json", json.dumps(results, indent=1))
+    write_text_atomic(out / "table.md", vo_table(results))
+    return results
+
+
+def _cell(value: float | None) -> str:
+    """A table cell: 4 significant digits, ``-`` for a missing or NaN value."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    return f"{value:.4g}"
+
+
+def vo_table(results: dict[str, Any]) -> str:
+    """Markdown: one row per agent, the means over its episodes (:data:`TABLE_COLUMNS`)."""
+    scenes = ", ".join(Path(s).stem for s in results["scenes"])
+    title = (
+        f"### Closed-loop VO ({results['env']}, {scenes}; {results['episodes']} episode(s) of "
+        f"{results['seconds']:g} s, {results['config']['width']} x {results['config']['height']})"
+    )
+    lines = [title, "", "| agent | " + " | ".join(h for _, h in TABLE_COLUMNS) + " |"]
+    lines.append("|---" * (len(TABLE_COLUMNS) + 1) + "|")
+    for name, r in results["agents"].items():
+        lines.append(f"| {name} | " + " | ".join(_cell(r["mean"].get(k)) for k, _ in TABLE_COLUMNS) + " |")
+    return "\n".join(lines) + "\n"

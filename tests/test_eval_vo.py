@@ -1,0 +1,238 @@
+"""Closed-loop VO: the E-TraMamba agent in the env, `etsim eval vo` files, recordings, determinism, demo."""
+
+from __future__ import annotations
+
+import json
+
+import cv2
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+
+import agents.etramamba as etramamba_agent
+import etsim
+from agents import ETraMambaAgent, KLTAgent, run_episode
+from etsim.cli.main import main
+from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo
+from etsim.events.representations import events_from_sbt, sbt_max
+from etsim.events.types import make_events
+from etsim.models.config import ModelConfig
+from etsim.models.etramamba import ETraMamba
+from etsim.train.checkpoint import save_checkpoint
+from etsim.vo.tum import read_tum
+
+SMALL = {"width": 96, "height": 72}
+#: A model small enough to run a window in milliseconds (window 6: refined every 3 steps).
+TINY = {
+    "d_model": 16,
+    "d_state": 4,
+    "groups": 1,
+    "iterations": 1,
+    "window": 6,
+    "patch_size": 11,
+    "cnn_channels": (8,),
+    "cnn_strides": (2,),
+    "cnn_pool": 2,
+    "corr_hidden": 16,
+    "pos_hidden": 16,
+    "fusion_hidden": 16,
+    "head_hidden": 16,
+    "affine_hidden": 8,
+    "xy_bins": 9,
+    "disparity_bins": 17,
+    "disparity_max_px": 32.0,
+}
+EPISODE_KEYS = {"ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m", "path_length_m"}
+EPISODE_KEYS |= {"features_per_step", "wall_s_per_sim_s", "episode", "scene", "seed", "steps"}
+
+
+@pytest.fixture(autouse=True, scope="module")
+def one_torch_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@pytest.fixture(scope="module")
+def checkpoints(tmp_path_factory):
+    """Random-weight tiny checkpoints, mono+depth and stereo."""
+    folder = tmp_path_factory.mktemp("ckpt")
+    paths = {}
+    for mode in ("mono_depth", "stereo"):
+        torch.manual_seed(0)
+        cfg = ModelConfig(mode=mode, **TINY)
+        payload = {"model": ETraMamba(cfg).state_dict(), "model_config": cfg.model_dump(mode="json")}
+        paths[mode] = save_checkpoint(folder / f"{mode}.pt", payload)
+    return paths
+
+
+def _actions(env_id: str, agent: ETraMambaAgent, seconds: float) -> list[dict]:
+    """Every action of one episode (the env checks each one)."""
+    env = gym.make(env_id, scene="office", config={**SMALL, "episode_seconds": seconds})
+    actions = []
+
+    class Recorder:
+        name = agent.name
+
+        def reset(self, obs, info, sensor):
+            agent.reset(obs, info, sensor)
+
+        def act(self, obs, info):
+            actions.append(agent.act(obs, info))
+            return actions[-1]
+
+    run_episode(env, Recorder(), seed=0)
+    env.close()
+    return actions
+
+
+def _check_ids(actions: list[dict]) -> list[set]:
+    """Valid ids are unique per action and an id, once gone, never comes back; the ids per step."""
+    seen, gone, per_step = set(), set(), []
+    for a in actions:
+        ids = a["ids"][a["valid"].astype(bool)]
+        assert len(set(ids.tolist())) == len(ids)
+        present = set(a["ids"][: np.count_nonzero(a["ids"])].tolist())  # alive slots, valid or not
+        assert not present & gone, present & gone
+        gone |= seen - present
+        seen |= present
+        per_step.append(set(ids.tolist()))
+    return per_step
+
+
+def test_events_from_sbt_inverts_sbt_max():
+    rng = np.random.default_rng(0)
+    n, t0, t1 = 3000, 1000, 5167
+    t = np.sort(rng.integers(t0 + 1, t1, n))
+    events = make_events(rng.integers(0, 30, n), rng.integers(0, 20, n), t, rng.random(n) < 0.5)
+    tensor = sbt_max(events, t0, t1, 20, 30)
+    back = events_from_sbt(tensor, t0, t1)
+    np.testing.assert_array_equal(sbt_max(back, t0, t1, 20, 30), tensor)
+    assert np.all(np.diff(back["t"]) >= 0) and len(back) == np.count_nonzero(tensor)
+
+
+@pytest.mark.parametrize("env_id", list(etsim.ENV_IDS))
+def test_etramamba_agent_actions_pass_the_env_checks_with_unique_stable_ids(env_id, checkpoints):
+    stereo = etsim.ENV_IDS[env_id]
+    agent = ETraMambaAgent(checkpoints["stereo" if stereo else "mono_depth"], max_features=64, n_queries=20)
+    actions = _actions(env_id, agent, 0.05)
+    per_step = _check_ids(actions)
+    assert len(actions) == 12 and all(a["points"].shape == (64, 3) for a in actions)
+    # valid at the queries' step (mono+depth: reset; stereo: the first step) and once refined (stride 3)
+    first = 1 if stereo else 0
+    assert len(per_step[first]) >= 10 and per_step[first + 1] == set()
+    assert per_step[first + 2] and per_step[first + 2] <= per_step[first]
+    assert all(np.isfinite(a["points"]).all() for a in actions)
+
+
+def test_lost_features_are_redetected_with_new_ids(checkpoints):
+    """A confidence bar no random model reaches: every feature is lost at the first refinement."""
+    agent = ETraMambaAgent(checkpoints["mono_depth"], max_features=64, n_queries=16, min_confidence=0.999)
+    actions = _actions("etsim/EventVO-v0", agent, 0.05)
+    per_step = _check_ids(actions)
+    assert agent.redetections >= 2
+    first, later = per_step[0], set().union(*per_step[2:])
+    assert first and later and min(later) > max(first)  # the re-detected features have new ids
+
+
+def test_model_and_env_modes_must_agree(checkpoints):
+    env = gym.make("etsim/EventVOStereo-v0", scene="office", config={**SMALL, "episode_seconds": 0.05})
+    obs, info = env.reset(seed=0)
+    with pytest.raises(etsim.errors.EtsimError, match="mono_depth model cannot drive a stereo env"):
+        ETraMambaAgent(checkpoints["mono_depth"]).reset(obs, info, env.unwrapped.sensor)
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def evaluated(checkpoints, tmp_path_factory):
+    """`etsim eval vo` with the oracle and a tiny-checkpoint E-TraMamba agent, 0.1 s at 96 x 72."""
+    out = tmp_path_factory.mktemp("eval_vo")
+    args = ["eval", "vo", "--agents", "etramamba,oracle", "--scenes", "office", "--episodes", "1"]
+    args += ["--seconds", "0.1", "--width", "96", "--height", "72", "--image-rate", "60"]
+    assert main([*args, "--checkpoint", str(checkpoints["mono_depth"]), "--out", str(out)]) == 0
+    return out
+
+
+def test_eval_vo_writes_the_schema_and_every_file(evaluated):
+    out = evaluated
+    results = json.loads((out / "results.json").read_text())
+    assert set(results["agents"]) == {"etramamba", "oracle"}
+    for r in results["agents"].values():
+        assert EPISODE_KEYS - {"episode", "scene", "seed"} <= set(r["mean"])
+        assert len(r["episodes"]) == 1 and EPISODE_KEYS <= set(r["episodes"][0])
+    oracle = results["agents"]["oracle"]["episodes"][0]
+    assert oracle["steps"] == 24 and oracle["drift_pct"] < 0.1 and oracle["features_per_step"] > 20
+    table = (out / "table.md").read_text().splitlines()
+    assert table[2].startswith("| agent | ATE") and len(table) == 6
+    assert [row.split(" | ")[0] for row in table[4:]] == ["| etramamba", "| oracle"]
+    image = cv2.imread(str(out / "trajectories.png"))
+    assert image is not None and image.shape[2] == 3
+    folder = out / "oracle" / "office_000"
+    t, gt = read_tum(folder / "gt.tum")
+    _, est = read_tum(folder / "est.tum")
+    assert len(t) == 24 and gt.shape == est.shape == (24, 4, 4)
+    log = EpisodeLog.load(folder / "episode.npz")
+    np.testing.assert_allclose(log.T_wc_gt, gt, atol=1e-9)
+    assert len(log.image_steps) == 6 and log.rgb.shape == (6, 72, 96, 3) and log.depth.shape == (6, 72, 96)
+    for agent in ("etramamba", "oracle"):
+        assert (out / agent / "office_000" / "recording.rrd").stat().st_size > 10_000
+
+
+def _entities(path) -> set[str]:
+    from rerun.chunk import RrdReader
+
+    return {str(chunk.entity_path) for chunk in RrdReader(path).stream()}
+
+
+def test_recordings_hold_the_episode_and_view_remakes_them(evaluated, tmp_path):
+    entities = _entities(evaluated / "etramamba" / "office_000" / "recording.rrd")
+    expected = {"/world/camera_gt", "/world/camera_est", "/world/path_gt", "/world/path_est", "/events"}
+    expected |= {"/world/camera_gt/image/rgb", "/world/camera_gt/image/depth", "/world/features"}
+    expected |= {"/world/camera_gt/image/features", "/world/gt_features", "/metrics/drift_m"}
+    assert expected <= entities
+    out = tmp_path / "again.rrd"
+    assert main(["view", str(evaluated / "oracle" / "office_000"), "--out", str(out)]) == 0
+    assert expected <= _entities(out)
+
+
+def test_view_records_a_dataset_sequence(ci_dataset, tmp_path, capsys):
+    manifest = json.loads((ci_dataset / "manifest.json").read_text())
+    seq = manifest["sequences"][-1]["id"]
+    out = tmp_path / "seq.rrd"
+    assert main(["view", str(ci_dataset), "--sequence", seq, "--out", str(out)]) == 0
+    assert {"/world/camera_gt", "/world/gt_features", "/events", "/world/camera_gt/image/depth"} <= _entities(
+        out
+    )
+    assert main(["view", str(ci_dataset), "--sequence", "nope/0000", "--out", str(out)]) == 2
+    assert "--sequence 'nope/0000' is not a sequence id" in capsys.readouterr().err
+
+
+def test_same_seed_same_results(checkpoints, tmp_path):
+    def run(out):
+        factories = {
+            "etramamba": lambda env: ETraMambaAgent(checkpoints["mono_depth"], n_queries=16),
+            "klt": lambda env: KLTAgent(env.config.max_features),
+        }
+        results = evaluate_vo(factories, ["office"], out, seconds=0.05, config=SMALL, seed=3)
+        for r in results["agents"].values():
+            for row in [r["mean"], *r["episodes"]]:
+                for key in TIMING_KEYS:
+                    row.pop(key, None)
+        return results
+
+    a, b = run(tmp_path / "a"), run(tmp_path / "b")
+    assert json.dumps(a, sort_keys=True) == json.dumps(b, sort_keys=True)
+    for name in ("etramamba", "klt"):
+        est = [(tmp_path / run_dir / name / "office_000" / "est.tum").read_bytes() for run_dir in ("a", "b")]
+        assert est[0] == est[1]
+
+
+def test_demo_without_the_shipped_checkpoint_names_it_and_its_training(tmp_path, monkeypatch, capsys):
+    missing = {False: tmp_path / "small_mono" / "model.pt", True: tmp_path / "small_stereo" / "model.pt"}
+    monkeypatch.setattr(etramamba_agent, "DEFAULT_CHECKPOINTS", missing)
+    assert main(["demo", "--out", str(tmp_path / "demo")]) == 2
+    err = capsys.readouterr().err
+    assert str(missing[False]) in err and "etsim train --config small_mono" in err
+    assert not (tmp_path / "demo").exists()
