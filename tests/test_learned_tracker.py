@@ -147,3 +147,25 @@ def test_eval_runs_trained_checkpoints(ci_dataset, tmp_path):
         mean = results[name]["mean"]
         assert 0 <= mean["FA_5px"] <= 1 and np.isfinite(mean["RMSE_3D"])
     assert "etramamba+stereo" in (out / "table.md").read_text()
+
+
+def test_ablation_mode_makes_a_row_per_checkpoint(ci_dataset, tmp_path):
+    tiny = {"d_model": 16, "d_state": 4, "cnn_channels": (8,), "cnn_strides": (2,), "cnn_pool": 2}
+    args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(tmp_path / "abl"), "--ablation"]
+    args += ["--methods", "etramamba,transformer"]
+    for run, extra in (
+        ("w8", {"window": 8}),
+        ("groups1", {"groups": 1, "backbone": "transformer", "attention_heads": 2}),
+    ):
+        cfg = ModelConfig(**tiny, **extra)
+        path = save_checkpoint(
+            tmp_path / run / "model.pt",
+            {"model": ETraMamba(cfg).state_dict(), "model_config": cfg.model_dump(mode="json")},
+        )
+        args += ["--checkpoint", str(path)]
+    assert main(args) == 0
+    table = (tmp_path / "abl" / "ablation.md").read_text()
+    assert "| etramamba+depth@w8 | mamba | 8 | 2 |" in table
+    assert "| transformer+depth@groups1 | transformer | 12 | 1 |" in table
+    results = json.loads((tmp_path / "abl" / "results.json").read_text())
+    assert set(results["models"]) == {"etramamba+depth@w8", "transformer+depth@groups1"}

@@ -8,7 +8,7 @@ from pathlib import Path
 from etsim.cli import eval_vo_cmd
 from etsim.data.manifest import load_manifest
 from etsim.errors import EtsimError
-from etsim.eval.tables import results_table
+from etsim.eval.tables import ablation_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
 from etsim.files import write_text_atomic
 from etsim.viz.contact_sheet import write_png
@@ -35,6 +35,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=[],
         help="a trained model (repeatable); default with etramamba: the shipped checkpoints/small_*/model.pt",
     )
+    t.add_argument(
+        "--ablation",
+        action="store_true",
+        help="every --checkpoint is a row of its own (named by its run directory); writes ablation.md",
+    )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
     eval_vo_cmd.add_parser(actions)
@@ -49,9 +54,16 @@ def run_tracking(args: argparse.Namespace) -> None:
         write_png(args.out / "plots" / f"{seq.id}.png", image)
 
     checkpoints = args.checkpoint or (shipped_checkpoints() if "etramamba" in methods else [])
-    results = evaluate(args.dataset, args.split, methods, args.out, on_sequence=draw, checkpoints=checkpoints)
-    table = results_table(results, load_manifest(args.dataset)["name"])
+    results = evaluate(
+        args.dataset, args.split, methods, args.out, draw, checkpoints=checkpoints, ablation=args.ablation
+    )
+    label = load_manifest(args.dataset)["name"]
+    table = results_table(results, label)
     write_text_atomic(args.out / "table.md", table)
+    if args.ablation:
+        ablation = ablation_table(results, label)
+        write_text_atomic(args.out / "ablation.md", ablation)
+        table += "\n" + ablation
     print(table)
     print(f"wrote {args.out / 'results.json'}, {args.out / 'table.md'}, predictions/ and plots/")
 

@@ -58,3 +58,38 @@ def results_table(results: dict, dataset_label: str) -> str:
             f"| *{name} (paper, E-3DTrack data)* | " + " | ".join(_cell(v) for v in (*row, None)) + " |"
         )
     return "\n".join(lines) + "\n"
+
+
+#: The paper's ablations (Tables 4 and 5, EvD-PointOdyssey, 3D): TFR_0.10m and its "RMSE" (E-3DTrack's).
+PAPER_ABLATION = (
+    ("Transformer, w 8, 2 groups", 0.5772, 0.0973),
+    ("Mamba, w 8, 2 groups", 0.5661, 0.1006),
+    ("Mamba, w 12, 2 groups (pos + temporal enc.)", 0.5950, 0.0921),
+    ("Mamba, w 16, 2 groups", 0.5896, 0.0952),
+    ("Mamba, w 12, 3 groups", 0.5920, 0.0935),
+    ("Mamba, w 12, pos enc., no temporal enc.", 0.6192, 0.0911),
+    ("Mamba, w 12, no pos or temporal enc.", 0.5952, 0.0960),
+)
+ABLATION_COLUMNS = ("FA_5px", "TFR_5px", "RMSE_2D", "TFR_0.10m", "E3DTrack_RMSE", "RMSE_3D")
+
+
+def ablation_table(results: dict, dataset_label: str) -> str:
+    """Markdown: one row per checkpoint with the settings the paper ablates, then the paper's rows."""
+    head = ("method", "backbone", "window", "groups", "pos enc", "temporal enc", "parameters")
+    lines = [f"### Ablation ({dataset_label}, split {results['split']})", ""]
+    lines += ["| " + " | ".join(head + ABLATION_COLUMNS) + " |"]
+    lines += ["|---" * (len(head) + len(ABLATION_COLUMNS)) + "|"]
+    for name, cfg in results.get("models", {}).items():
+        mean = results["methods"][name]["mean"]
+        keys = ("backbone", "window", "groups", "position_encoding", "temporal_encoding")
+        cells = [str(cfg[k]) for k in keys] + [f"{cfg['parameters']:,}"]
+        cells += [_cell(mean.get(c)) for c in ABLATION_COLUMNS]
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    lines += [
+        "",
+        "The paper's ablation (EvD-PointOdyssey, its own data): TFR_0.10m and E-3DTrack's RMSE.",
+        "",
+    ]
+    lines += ["| paper setting | TFR_0.10m | E3DTrack_RMSE |", "|---|---|---|"]
+    lines += [f"| *{name}* | {tfr:.4f} | {rmse:.4f} |" for name, tfr, rmse in PAPER_ABLATION]
+    return "\n".join(lines) + "\n"

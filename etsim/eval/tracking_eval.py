@@ -1,8 +1,9 @@
 """Run trackers over a dataset split and score them: predictions on disk, per-sequence and mean metrics.
 
 ``results.json`` schema: ``{"methods": {NAME: {"mean": {...}, "sequences": {SEQ_ID: {...}}}}, "split":
-..., "dataset": ...}``; each ``{...}`` maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones
-only for methods that give 3D. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
+..., "dataset": ..., "models": {NAME: model config + "parameters"}}``; each ``{...}`` maps metric names
+(:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give 3D; ``models`` describes the
+learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
 ``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
 ``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
 
@@ -33,7 +34,7 @@ from etsim.eval.trackers import PointTracker, Sensor, run_tracker
 from etsim.events.types import to_us
 from etsim.files import atomic_path, write_text_atomic
 from etsim.geometry import backproject, transform_points
-from etsim.models.etramamba import ETraMamba
+from etsim.models.etramamba import ETraMamba, count_parameters
 from etsim.train.checkpoint import load_model
 
 #: Method families that need a trained checkpoint; each checkpoint becomes ``<family>+depth`` (a mono+depth
@@ -61,17 +62,30 @@ def learned_method_name(model: ETraMamba) -> str:
     return f"{LEARNED[model.cfg.backbone]}+{'stereo' if model.cfg.stereo else 'depth'}"
 
 
-def resolve_methods(methods: list[str], checkpoints: list[Path]) -> dict[str, Callable[[], PointTracker]]:
+def checkpoint_label(path: Path) -> str:
+    """A checkpoint's name in ablation tables: its run directory for ``.../<run>/model.pt``, else the stem."""
+    path = Path(path)
+    return path.parent.name if path.name == "model.pt" else path.stem
+
+
+def resolve_methods(
+    methods: list[str], checkpoints: list[Path], ablation: bool = False
+) -> dict[str, Callable[[], PointTracker]]:
     """Constructors by method name: the baselines asked for, and every checkpoint's tracker.
 
     A learned family in ``methods`` (``etramamba``, ``transformer``) selects the checkpoints of that
-    backbone; asking for one without a checkpoint of it is an error that says what to pass.
+    backbone; asking for one without a checkpoint of it is an error that says what to pass. With
+    ``ablation`` every checkpoint is a method of its own, ``<family>+<mode>@<label>``
+    (:func:`checkpoint_label`), whatever ``methods`` says about learned families.
     """
     out: dict[str, Callable[[], PointTracker]] = {}
     models = {}
     for path in checkpoints:
         model, _ = load_model(path)
         name = learned_method_name(model)
+        if ablation:
+            name = f"{name}@{checkpoint_label(path)}"
+            out[name] = functools.partial(LearnedTracker, model, name)
         if name in models:
             raise ConfigError(
                 f"checkpoints {models[name][0]} and {path} are both {name}; pass one of each kind"
@@ -79,6 +93,8 @@ def resolve_methods(methods: list[str], checkpoints: list[Path]) -> dict[str, Ca
         models[name] = (path, model)
     for name in methods:
         if name in LEARNED.values():
+            if ablation:
+                continue
             chosen = {m: pm for m, pm in models.items() if m.split("+")[0] == name}
             if not chosen:
                 raise ConfigError(f"method {name!r} needs --checkpoint with a trained {name} model")
@@ -126,18 +142,28 @@ def load_sequence(root: Path, entry: dict) -> SequenceInputs:
 
 
 def run_method(tracker: PointTracker, seq: SequenceInputs, name: str) -> dict[str, np.ndarray]:
-    """Track the sequence's first-step GT positions through all its steps (learned ones offline)."""
-    stereo = name.endswith("+stereo")
+    """Track the sequence's first-step GT positions through all its steps (learned ones offline).
+
+    The sensor a method needs comes from its name (``+depth``, ``+stereo``), for a learned one from its
+    model config.
+    """
+    if isinstance(tracker, LearnedTracker):
+        run, stereo, depth = tracker.track, tracker.cfg.stereo, not tracker.cfg.stereo
+    else:
+        run, stereo, depth = (
+            functools.partial(run_tracker, tracker),
+            name.endswith("+stereo"),
+            name.endswith("+depth"),
+        )
     if stereo and seq.events_right is None:
         raise EtsimError(f"method {name} needs stereo, but sequence {seq.id} is mono")
-    run = tracker.track if isinstance(tracker, LearnedTracker) else functools.partial(run_tracker, tracker)
     return run(
         seq.gt_xy[0],
         seq.ref_gray,
         seq.timestamps,
         seq.events,
         seq.sensor,
-        depths=seq.depths if name.endswith("+depth") else None,
+        depths=seq.depths if depth else None,
         events_right=seq.events_right if stereo else None,
     )
 
@@ -185,6 +211,7 @@ def evaluate(
     out: Path,
     on_sequence: Callable[[SequenceInputs, dict[str, dict]], None] | None = None,
     checkpoints: list[Path] = (),
+    ablation: bool = False,
 ) -> dict:
     """Run every method on every sequence of ``split``; write predictions and ``results.json``.
 
@@ -192,7 +219,7 @@ def evaluate(
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
-    factories = resolve_methods(methods, list(checkpoints))
+    factories = resolve_methods(methods, list(checkpoints), ablation)
     entries = [s for s in load_manifest(root)["sequences"] if s["split"] == split]
     if not entries:
         raise EtsimError(f"{root}: no sequences in split {split!r}")
@@ -212,6 +239,11 @@ def evaluate(
         "methods": {
             name: {"mean": mean_over_sequences(list(seqs.values())), "sequences": seqs}
             for name, seqs in per_method.items()
+        },
+        "models": {
+            name: {**f.args[0].cfg.model_dump(mode="json"), "parameters": count_parameters(f.args[0])}
+            for name, f in factories.items()
+            if isinstance(f, functools.partial) and f.func is LearnedTracker
         },
     }
     write_text_atomic(out / "results.json", json.dumps(results, indent=1))
