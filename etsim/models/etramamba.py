@@ -157,8 +157,9 @@ class ETraMamba(nn.Module):
         B, T = xy.shape[:2]
         size = self.cfg.patch_size
         patches = extract_patches(images, xy.flatten(0, 1), size).unflatten(0, (B, T))
-        prev = torch.cat([patches[:, :1], patches[:, :-1]], dim=1)
-        rho = (patches * prev).mean(dim=(-3, -2, -1))
+        dims = (-3, -2, -1)
+        first = patches[:, :1].square().mean(dim=dims)  # step 0 against itself
+        rho = torch.cat([first, (patches[:, 1:] * patches[:, :-1]).mean(dim=dims)], dim=1)
         if depth_maps is not None:
             depth_patches = extract_patches(depth_maps, xy.flatten(0, 1), size).unflatten(0, (B, T))
             patches = torch.cat([patches, depth_patches], dim=3)

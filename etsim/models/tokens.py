@@ -40,16 +40,18 @@ class PatchCNN(nn.Module):
                 nn.ReLU(inplace=True),
             ]
             c_in = c_out
-        layers.append(nn.AdaptiveAvgPool2d(pool))
         self.net = nn.Sequential(*layers)
+        self.pool = nn.AdaptiveAvgPool2d(pool)
         pooled = c_in * pool * pool
         self.proj = nn.Identity() if pooled == d_model else nn.Linear(pooled, d_model)
 
     def forward(self, patches: torch.Tensor) -> torch.Tensor:
         """Features (..., d_model) of patches (..., C, P, P)."""
         lead = patches.shape[:-3]
-        x = self.net(patches.reshape(-1, *patches.shape[-3:])).flatten(1)
-        return self.proj(x).reshape(*lead, -1)
+        x = self.net(patches.reshape(-1, *patches.shape[-3:]))
+        if x.shape[-2:] != self.pool.output_size:  # already pooled size: no copy
+            x = self.pool(x)
+        return self.proj(x.flatten(1)).reshape(*lead, -1)
 
 
 def mlp(sizes: tuple[int, ...], final_relu: bool) -> nn.Sequential:
