@@ -5,9 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from agents.etramamba import default_checkpoint
 from etsim.cli import eval_vo_cmd
 from etsim.data.manifest import load_manifest
-from etsim.errors import EtsimError
 from etsim.eval.tables import ablation_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
 from etsim.files import write_text_atomic
@@ -53,7 +53,10 @@ def run_tracking(args: argparse.Namespace) -> None:
         image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
         write_png(args.out / "plots" / f"{seq.id}.png", image)
 
-    checkpoints = args.checkpoint or (shipped_checkpoints() if "etramamba" in methods else [])
+    shipped = (
+        [default_checkpoint(stereo=False), default_checkpoint(stereo=True)] if "etramamba" in methods else []
+    )
+    checkpoints = args.checkpoint or shipped
     results = evaluate(
         args.dataset, args.split, methods, args.out, draw, checkpoints=checkpoints, ablation=args.ablation
     )
@@ -66,16 +69,3 @@ def run_tracking(args: argparse.Namespace) -> None:
         table += "\n" + ablation
     print(table)
     print(f"wrote {args.out / 'results.json'}, {args.out / 'table.md'}, predictions/ and plots/")
-
-
-def shipped_checkpoints() -> list[Path]:
-    """The small mono+depth and stereo models in ``checkpoints/`` of the checkout; an error if missing."""
-    root = Path(__file__).resolve().parents[2] / "checkpoints"
-    paths = [root / "small_mono" / "model.pt", root / "small_stereo" / "model.pt"]
-    missing = [str(p) for p in paths if not p.is_file()]
-    if missing:
-        raise EtsimError(
-            f"no shipped checkpoint at {', '.join(missing)}; pass --checkpoint or train one with "
-            "`etsim train --config small_mono` (checkpoints/README.md)"
-        )
-    return paths
