@@ -53,10 +53,9 @@ def run_tracking(args: argparse.Namespace) -> None:
         image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
         write_png(args.out / "plots" / f"{seq.id}.png", image)
 
-    shipped = (
-        [default_checkpoint(stereo=False), default_checkpoint(stereo=True)] if "etramamba" in methods else []
-    )
-    checkpoints = args.checkpoint or shipped
+    checkpoints = args.checkpoint
+    if not checkpoints and "etramamba" in methods:  # the shipped small models
+        checkpoints = [default_checkpoint(stereo=False), default_checkpoint(stereo=True)]
     results = evaluate(
         args.dataset, args.split, methods, args.out, draw, checkpoints=checkpoints, ablation=args.ablation
     )
