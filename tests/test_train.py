@@ -101,3 +101,48 @@ def test_ddp_two_gloo_processes(ci_dataset, tmp_path):
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     assert len(rows) == 1 and float(rows[0]["train_loss"]) > 0
     load_model(out / "model.pt")
+
+
+def test_model_overfits_two_sequences(ci_dataset):
+    """A tiny model trained on the windows of the two longest training sequences cuts their 2D error."""
+    from etsim.models.config import ModelConfig
+    from etsim.models.etramamba import ETraMamba
+    from etsim.models.loss import track_loss
+    from etsim.train.trainer import window_inputs
+    from etsim.train.windows import TrainWindows, WindowSpec
+
+    torch.manual_seed(0)
+    tiny = {
+        k: v for k, v in TINY_MODEL.items() if k not in ("mode", "patch_size", "cnn_channels", "cnn_strides")
+    }
+    cfg = ModelConfig(
+        mode="mono_depth", **{**tiny, "d_model": 32, "cnn_channels": (8, 16), "cnn_strides": (2, 2)}
+    )
+    ds = TrainWindows(ci_dataset, "train", WindowSpec(12, 8), stereo=False, progress=False)
+    longest = sorted(range(len(ds.sequences)), key=lambda s: -ds.sequences[s]["timestamps"].shape[0])[:2]
+    batches = []
+    for length in (6, 12):  # the first partial windows and the full ones, one batch each
+        idx = [i for i, (s, _, n) in enumerate(ds.index) if s in longest and n == length]
+        batch = torch.utils.data.default_collate([ds[i] for i in idx])
+        batches.append(window_inputs(batch, torch.device("cpu")))
+
+    def error(model=None) -> float:
+        errs = []
+        for inp, tgt in batches:
+            xy = inp.xy if model is None else model(inp)[-1].xy
+            errs.append(float((xy - tgt.xy).norm(dim=-1)[tgt.visible].mean()))
+        return sum(errs) / len(errs)
+
+    model = ETraMamba(cfg)
+    opt = torch.optim.AdamW(model.parameters(), lr=5e-3)
+    for it in range(150):
+        inp, tgt = batches[it % 2]
+        loss, _ = track_loss(model(inp), tgt)
+        opt.zero_grad()
+        loss.backward()
+        opt.step()
+    model.eval()
+    with torch.no_grad():
+        start, end = error(), error(model)
+    assert start > 3.0
+    assert end < 0.4 * start, (start, end)
