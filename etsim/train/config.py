@@ -12,14 +12,7 @@ from etsim.errors import ConfigError
 from etsim.resources import data_dir
 
 #: The training configurations shipped in ``configs/train/``.
-PRESETS = (
-    "small_mono",
-    "small_stereo",
-    "small_mono_drift",
-    "small_mono_transformer",
-    "paper_mono",
-    "paper_stereo",
-)
+PRESETS = ("small_mono", "small_stereo", "small_mono_transformer", "paper_mono", "paper_stereo")
 
 
 class TrainConfig(StrictModel):
@@ -42,9 +35,6 @@ class TrainConfig(StrictModel):
     points: int = pydantic.Field(16, ge=1, description="points per training window")
     init_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the simulated previous window")
     disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
-    init_offset_px: float = pydantic.Field(
-        0.0, ge=0, description="std of a per-point offset of the simulated previous window (carried drift)"
-    )
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
     seed: int = pydantic.Field(0, ge=0)
     amp: Literal["auto", "off", "bf16"] = pydantic.Field(

@@ -155,9 +155,7 @@ def train(
     model_cfg = load_model_config(cfg.model)
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
-    spec = WindowSpec(
-        model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.init_offset_px, cfg.flip
-    )
+    spec = WindowSpec(model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.flip)
     stereo = model_cfg.stereo
     train_ds = TrainWindows(
         root, cfg.split, spec, stereo=stereo, scenes=train_scenes, seed=cfg.seed, progress=dd.main

@@ -6,9 +6,8 @@ there are enough, in a random order) and the initial estimates the streaming tra
 
 - ``first``: the partial window ``[0, w/2)`` the tracker refines first; every step starts at the query;
 - ``continued``: a full window ``[k w/2, k w/2 + w)``; its first half comes from a previous window (the
-  truth plus ``init_noise_px`` of noise per step and ``init_offset_px`` of drift per point), the second
-  half is extrapolation of it by a smoothing cubic spline (:func:`extrapolate_half`), as the tracker
-  initialises each new half-window.
+  truth plus ``init_noise_px`` of noise), the second half is extrapolation of it by a smoothing
+  cubic spline (:func:`extrapolate_half`), as the tracker initialises each new half-window.
 
 Windows of one length batch together (:class:`LengthBatches`).
 
@@ -88,7 +87,6 @@ class WindowSpec:
     points: int = 16
     init_noise_px: float = 1.0
     disparity_noise_px: float = 1.0
-    init_offset_px: float = 0.0
     flip: bool = True
 
 
@@ -182,16 +180,13 @@ class TrainWindows(torch.utils.data.Dataset):
         """Initial estimates (w, n, c) from the truth ``gt`` (w, n, c), as the tracker would start them.
 
         ``first``: the exact first value everywhere (the queries, or the matched disparity plus noise for
-        ``c == 1``); else the first half plus noise (and, for positions, one random offset per point, the
-        drift a streaming tracker carries into the window: ``init_offset_px``), extrapolated.
+        ``c == 1``); else the first half plus noise, extrapolated.
         """
         if first:
             start = gt[0] + (rng.normal(0.0, noise, gt[0].shape) if gt.shape[-1] == 1 else 0.0)
             return np.repeat(start[None], len(gt), axis=0)
         half = len(gt) // 2
         known = gt[:half] + rng.normal(0.0, noise, gt[:half].shape)
-        if gt.shape[-1] == 2 and self.spec.init_offset_px > 0:  # drift carried over from earlier windows
-            known = known + rng.normal(0.0, self.spec.init_offset_px, (1, *gt.shape[1:]))
         return extrapolate_half(known, len(gt))
 
 
