@@ -220,21 +220,27 @@ class ETraMambaAgent(Agent):
             return self._action()
         t = float(info["t"])
         t0_us, t1_us = to_us(self._t), to_us(t)
-        events = events_from_sbt(obs["events"], t0_us, t1_us)
-        right = events_from_sbt(obs["events_right"], t0_us, t1_us) if self._stereo else None
         depth = obs.get("depth")
         self._image.update(obs["events"], t - self._t)
         self._t = t
-        for group in self._groups:
-            group.state = group.tracker.step(events, t, depth=depth, events_right=right)
+        for group in self._groups:  # the trackers take the observation's SBT-Max as it is
+            group.state = group.tracker.step(
+                obs["events"], t, depth=depth, events_right=obs.get("events_right")
+            )
             group.steps += 1
             group.alive &= self._kept(group)
         self._groups = [g for g in self._groups if g.alive.any()]
-        if self._queries is not None:  # stereo: the first group starts with the first events
-            self._start(*self._queries, self._new_ids(len(self._queries[0])), depth, events, right)
-            self._queries = None
-        elif self._alive() < self.redetect_below * self.n_queries and all(g.refined for g in self._groups):
-            self._redetect(depth, events, right)
+        starting = self._queries is not None  # stereo: the first group starts with the first events
+        if starting or (
+            self._alive() < self.redetect_below * self.n_queries and all(g.refined for g in self._groups)
+        ):
+            events = events_from_sbt(obs["events"], t0_us, t1_us)  # a new tracker's init wants raw events
+            right = events_from_sbt(obs["events_right"], t0_us, t1_us) if self._stereo else None
+            if starting:
+                self._start(*self._queries, self._new_ids(len(self._queries[0])), depth, events, right)
+                self._queries = None
+            else:
+                self._redetect(depth, events, right)
         return self._action()
 
     # -- internals --------------------------------------------------------------------------------

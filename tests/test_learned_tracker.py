@@ -169,3 +169,25 @@ def test_ablation_mode_makes_a_row_per_checkpoint(ci_dataset, tmp_path):
     assert "| transformer+depth@groups1 | transformer | 12 | 1 |" in table
     results = json.loads((tmp_path / "abl" / "results.json").read_text())
     assert set(results["models"]) == {"etramamba+depth@w8", "transformer+depth@groups1"}
+
+
+def test_representation_input_equals_raw_events():
+    """Steps given as SBT-Max tensors (the env's observation) track exactly as the raw events do."""
+    from etsim.events.representations import DEFAULT_REPRESENTATION, represent
+    from etsim.events.types import to_us
+
+    torch.manual_seed(0)
+    cfg = ModelConfig(d_model=16, d_state=4, groups=1, cnn_channels=(8,), cnn_strides=(2,), cnn_pool=2)
+    t, truth, events, depths = _inputs()
+    edges = np.concatenate([[2 * to_us(t[0]) - to_us(t[1])], to_us(t)])
+    frames = [
+        represent(DEFAULT_REPRESENTATION, e, int(a), int(b), H, W, 5)
+        for e, a, b in zip(events, edges[:-1], edges[1:], strict=True)
+    ]
+    model = ETraMamba(cfg)
+    sensor, gray = Sensor(K, W, H), np.zeros((H, W), np.float32)
+    raw = LearnedTracker(model).track(truth[0], gray, t, events, sensor, depths=depths)
+    given = LearnedTracker(model).track(truth[0], gray, t, frames, sensor, depths=depths)
+    np.testing.assert_array_equal(raw["xy"], given["xy"])
+    with pytest.raises(EtsimError, match=r"must be \(10, 40, 50\)"):
+        LearnedTracker(model).track(truth[0], gray, t, [f[:5] for f in frames], sensor, depths=depths)

@@ -84,7 +84,11 @@ class LearnedTracker:
         depth: np.ndarray | None = None,
         events_right: np.ndarray | None = None,
     ) -> TrackStep:
-        """Add one step; refine when a window ends here; return this step's estimate."""
+        """Add one step; refine when a window ends here; return this step's estimate.
+
+        ``events`` / ``events_right``: the step's events (EVENT_DTYPE), or already their
+        ``DEFAULT_REPRESENTATION`` (C, H, W) float array, as the EventVO env observes them.
+        """
         t = check_step_time(self.name, self._t, t)
         if self.cfg.stereo and events_right is None:
             raise EtsimError(f"{self.name}: step() needs events_right (stereo model)")
@@ -172,38 +176,32 @@ class LearnedTracker:
 
     def _channels(self, k: int) -> None:
         """Build the model inputs of every step up to ``k`` (step 0's window reuses step 1's length)."""
-        s = self._sensor
         while len(self._frames) <= k:
             j = len(self._frames)
             t = np.asarray(self._times)
             t1 = to_us(t[j])
             t0 = to_us(t[j - 1]) if j > 0 else 2 * to_us(t[0]) - to_us(t[1]) if len(t) > 1 else t1 - 1
             left, right = self._raw[j]
-            ev = represent(
-                DEFAULT_REPRESENTATION,
-                left,
-                int(t0),
-                int(t1),
-                s.height,
-                s.width,
-                self.cfg.event_channels // 2,
-            )
-            frame = torch.from_numpy(ev)
+            frame = self._represent("events", left, t0, t1)
             if not self.cfg.stereo:
                 frame = torch.cat([frame, torch.from_numpy(normalize_depth(self._depths[j]))[None]])
             self._frames.append(frame)
             if self.cfg.stereo:
-                er = represent(
-                    DEFAULT_REPRESENTATION,
-                    right,
-                    int(t0),
-                    int(t1),
-                    s.height,
-                    s.width,
-                    self.cfg.event_channels // 2,
-                )
-                self._right.append(torch.from_numpy(er))
+                self._right.append(self._represent("events_right", right, t0, t1))
             self._raw[j] = (None, None)  # the raw events are no longer needed
+
+    def _represent(self, name: str, events: np.ndarray, t0: int, t1: int) -> torch.Tensor:
+        """The model's event channels (C, H, W) of a step: built from raw events, or given as such."""
+        s, C = self._sensor, self.cfg.event_channels
+        if events.dtype.names is None:  # already the representation (the env's observation)
+            if events.shape != (C, s.height, s.width):
+                raise EtsimError(
+                    f"{self.name}: {name} as a representation must be ({C}, {s.height}, {s.width}), "
+                    f"got {events.shape}"
+                )
+            return torch.as_tensor(events, dtype=torch.float32)
+        ev = represent(DEFAULT_REPRESENTATION, events, int(t0), int(t1), s.height, s.width, C // 2)
+        return torch.from_numpy(ev)
 
     @torch.no_grad()
     def _run(self, lo: int, hi: int) -> None:
