@@ -9,6 +9,7 @@ import pydantic
 import yaml
 
 from etsim.errors import ConfigError
+from etsim.resources import data_dir
 
 M = TypeVar("M", bound=pydantic.BaseModel)
 
@@ -68,6 +69,21 @@ def validate(model: type[M], data: Any, source: str) -> M:
 def load_yaml_model(model: type[M], path: str | Path) -> M:
     """Read ``path`` and validate it as ``model``."""
     return validate(model, read_yaml(path), str(path))
+
+
+def load_preset(model: type[M], ref: str | Path, kind: str) -> M:
+    """``ref`` as a YAML path, or the name of a preset in the bundled ``configs/<kind>/``.
+
+    An unknown name is an error that lists the presets there.
+    """
+    path = Path(ref)
+    if path.suffix not in (".yaml", ".yml"):
+        folder = data_dir("configs") / kind
+        path = folder / f"{ref}.yaml"
+        if not path.is_file():
+            names = ", ".join(sorted(p.stem for p in folder.glob("*.yaml")))
+            raise ConfigError(f"{kind} config {str(ref)!r}: not a .yaml file nor a preset ({names})")
+    return load_yaml_model(model, path)
 
 
 def dump_yaml(model: pydantic.BaseModel) -> str:

@@ -99,3 +99,15 @@ def ci_dataset(tmp_path_factory):
     out = tmp_path_factory.mktemp("ci_dataset")
     generate_dataset(load_dataset_config("ci"), out, progress=False)
     return out
+
+
+@pytest.fixture(scope="module")
+def one_torch_thread():
+    """One torch thread for a test module: the pixel model and the tracker at test sizes are fastest on one,
+    and two threads thrash on a busy 2-core machine."""
+    import torch
+
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)

@@ -5,7 +5,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 from gymnasium.utils.env_checker import check_env
 from scipy.spatial.transform import Rotation
 
@@ -21,13 +20,7 @@ SMALL = {"width": 96, "height": 72, "episode_seconds": 0.05}
 IDS = list(etsim.ENV_IDS)
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    """The pixel model at 96 x 72 is fastest on one thread (and two threads thrash on a busy 2-core box)."""
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def make(env_id: str = IDS[0], scene: str = "office", **config) -> gym.Env:

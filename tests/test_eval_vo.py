@@ -47,12 +47,7 @@ EPISODE_KEYS = {"ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m",
 EPISODE_KEYS |= {"features_per_step", "wall_s_per_sim_s", "episode", "scene", "seed", "steps"}
 
 
-@pytest.fixture(autouse=True, scope="module")
-def one_torch_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.fixture(scope="module")

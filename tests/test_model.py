@@ -250,3 +250,15 @@ def test_missing_inputs_are_named():
     inp.queries = inp.queries[:, :2]
     with pytest.raises(EtsimError, match="queries must be"):
         ETraMamba(cfg)(inp)
+
+
+@pytest.mark.parametrize(
+    ("kind", "module"), [("model", "etsim.models.config"), ("train", "etsim.train.config")]
+)
+def test_preset_lists_match_the_bundled_configs(kind, module):
+    import importlib
+
+    from etsim.resources import data_dir
+
+    presets = importlib.import_module(module).PRESETS
+    assert set(presets) == {p.stem for p in (data_dir("configs") / kind).glob("*.yaml")}

@@ -7,10 +7,8 @@ from typing import Literal
 
 import pydantic
 
-from etsim.config import StrictModel, load_yaml_model
+from etsim.config import StrictModel, load_preset
 from etsim.data.selection import SelectionConfig
-from etsim.errors import ConfigError
-from etsim.resources import data_dir
 
 SceneKind = Literal["room", "tabletop", "outdoor", "objects"]
 
@@ -66,12 +64,4 @@ class DatasetConfig(StrictModel):
 
 def load_dataset_config(ref: str | Path) -> DatasetConfig:
     """A bundled dataset config name (``ci``, ``small``, ``evd``) or the path of a YAML file."""
-    path = Path(ref)
-    if path.suffix not in (".yaml", ".yml"):
-        bundled = data_dir("configs") / "dataset" / f"{ref}.yaml"
-        if not bundled.is_file():
-            raise ConfigError(
-                f"dataset config {str(ref)!r}: not a .yaml file nor a bundled name (ci, small, evd)"
-            )
-        path = bundled
-    return load_yaml_model(DatasetConfig, path)
+    return load_preset(DatasetConfig, ref, "dataset")

@@ -7,9 +7,7 @@ from pathlib import Path
 import numpy as np
 import pydantic
 
-from etsim.config import StrictModel, load_yaml_model
-from etsim.errors import ConfigError
-from etsim.resources import data_dir
+from etsim.config import StrictModel, load_preset
 
 #: The presets shipped in ``configs/events/``.
 PRESETS = ("clean", "default", "noisy", "train")
@@ -87,10 +85,4 @@ class EventConfig(StrictModel):
 
 def load_event_config(ref: str | Path) -> EventConfig:
     """A preset name (``clean``, ``default``, ``noisy``, ``train``) or the path of an event config YAML."""
-    path = Path(ref)
-    if path.suffix not in (".yaml", ".yml"):
-        if str(ref) not in PRESETS:
-            names = ", ".join(PRESETS)
-            raise ConfigError(f"event config {str(ref)!r}: not a .yaml file nor a preset ({names})")
-        path = data_dir("configs") / "events" / f"{ref}.yaml"
-    return load_yaml_model(EventConfig, path)
+    return load_preset(EventConfig, ref, "events")

@@ -7,9 +7,7 @@ from typing import Literal
 
 import pydantic
 
-from etsim.config import StrictModel, load_yaml_model
-from etsim.errors import ConfigError
-from etsim.resources import data_dir
+from etsim.config import StrictModel, load_preset
 
 #: The configurations shipped in ``configs/model/``.
 PRESETS = ("paper_mono", "paper_stereo", "small_mono", "small_stereo", "small_mono_transformer")
@@ -99,11 +97,4 @@ class ModelConfig(StrictModel):
 
 def load_model_config(ref: str | Path) -> ModelConfig:
     """A preset name (``paper_mono``, ``paper_stereo``, ``small_mono``, ``small_stereo``) or a YAML path."""
-    path = Path(ref)
-    if path.suffix not in (".yaml", ".yml"):
-        if str(ref) not in PRESETS:
-            raise ConfigError(
-                f"model config {str(ref)!r}: not a .yaml file nor a preset ({', '.join(PRESETS)})"
-            )
-        path = data_dir("configs") / "model" / f"{ref}.yaml"
-    return load_yaml_model(ModelConfig, path)
+    return load_preset(ModelConfig, ref, "model")

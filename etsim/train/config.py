@@ -7,9 +7,7 @@ from typing import Literal
 
 import pydantic
 
-from etsim.config import StrictModel, load_yaml_model
-from etsim.errors import ConfigError
-from etsim.resources import data_dir
+from etsim.config import StrictModel, load_preset
 
 #: The training configurations shipped in ``configs/train/``.
 PRESETS = ("small_mono", "small_stereo", "small_mono_transformer", "paper_mono", "paper_stereo")
@@ -53,11 +51,4 @@ class TrainConfig(StrictModel):
 
 def load_train_config(ref: str | Path) -> TrainConfig:
     """A preset name (``small_mono``, ...) or the path of a training config YAML."""
-    path = Path(ref)
-    if path.suffix not in (".yaml", ".yml"):
-        if str(ref) not in PRESETS:
-            raise ConfigError(
-                f"train config {str(ref)!r}: not a .yaml file nor a preset ({', '.join(PRESETS)})"
-            )
-        path = data_dir("configs") / "train" / f"{ref}.yaml"
-    return load_yaml_model(TrainConfig, path)
+    return load_preset(TrainConfig, ref, "train")
