@@ -8,9 +8,10 @@ import shlex
 import sys
 from pathlib import Path
 
+import pydantic
 import torch
+import yaml
 
-from etsim.config import dump_yaml
 from etsim.data.manifest import MANIFEST, load_manifest
 from etsim.data.scene_file import file_checksum
 from etsim.models.config import ModelConfig
@@ -54,10 +55,15 @@ Validation metrics of the kept epoch (windows of the held-out scenes, last refin
 Training config:
 
 ```yaml
-{dump_yaml(cfg)}```
+{_block_yaml(cfg)}```
 
 Model config:
 
 ```yaml
-{dump_yaml(model_cfg)}```
+{_block_yaml(model_cfg)}```
 """
+
+
+def _block_yaml(model: pydantic.BaseModel) -> str:
+    """A config as block-style YAML, one key per line (for reading, not round trips)."""
+    return yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False, default_flow_style=False)
