@@ -72,3 +72,16 @@ def matrix_to_quat_wxyz(R: np.ndarray) -> np.ndarray:
     x, y, z, w = Rotation.from_matrix(R).as_quat()
     q = np.array([w, x, y, z])
     return q if w >= 0 else -q
+
+
+def bilinear_sample(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
+    """Bilinear samples (M,) float64 of a (H, W) image at pixel points (M, 2) inside [0, W-1] x [0, H-1]."""
+    H, W = image.shape
+    x0 = np.clip(np.floor(xy[:, 0]).astype(np.int64), 0, max(W - 2, 0))
+    y0 = np.clip(np.floor(xy[:, 1]).astype(np.int64), 0, max(H - 2, 0))
+    x1, y1 = np.minimum(x0 + 1, W - 1), np.minimum(y0 + 1, H - 1)
+    fx, fy = xy[:, 0] - x0, xy[:, 1] - y0
+    img = image.astype(np.float64)
+    top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
+    bottom = img[y1, x0] * (1 - fx) + img[y1, x1] * fx
+    return top * (1 - fy) + bottom * fy

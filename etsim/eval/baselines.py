@@ -25,7 +25,7 @@ from etsim.eval.trackers import (
     check_step_time,
 )
 from etsim.events.representations import event_frame_gray
-from etsim.geometry import backproject
+from etsim.geometry import backproject, bilinear_sample
 
 #: Gaussian blur of the event frames, px: sparse event pixels get defined gradients between them, which
 #: widens Lucas-Kanade's basin of convergence and smooths the NCC scores of stereo matching.
@@ -40,20 +40,12 @@ def event_image(events: np.ndarray, sensor: Sensor, blur_sigma: float = FRAME_BL
     return cv2.GaussianBlur(frame, (0, 0), blur_sigma) if blur_sigma > 0 else frame
 
 
-def _bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
+def bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Bilinear samples (N,) of a (H, W) image at points (N, 2); NaN outside ``[0, W-1] x [0, H-1]``."""
     H, W = image.shape
     x, y = xy[:, 0], xy[:, 1]
     inside = np.isfinite(xy).all(axis=1) & (x >= 0) & (x <= W - 1) & (y >= 0) & (y <= H - 1)
-    x, y = np.where(inside, x, 0.0), np.where(inside, y, 0.0)
-    x0 = np.minimum(np.floor(x).astype(np.int64), max(W - 2, 0))
-    y0 = np.minimum(np.floor(y).astype(np.int64), max(H - 2, 0))
-    x1, y1 = np.minimum(x0 + 1, W - 1), np.minimum(y0 + 1, H - 1)
-    fx, fy = x - x0, y - y0
-    img = image.astype(np.float64)
-    top = img[y0, x0] * (1 - fx) + img[y0, x1] * fx
-    bottom = img[y1, x0] * (1 - fx) + img[y1, x1] * fx
-    return np.where(inside, top * (1 - fy) + bottom * fy, np.nan)
+    return np.where(inside, bilinear_sample(image, np.where(inside[:, None], xy, 0.0)), np.nan)
 
 
 class _Tracker2D:
@@ -309,7 +301,7 @@ class DepthLookup:
 
     def _lift(self, state: TrackStep, depth: np.ndarray) -> TrackStep:
         """``state`` with depth and camera-frame points."""
-        z = _bilinear(check_image("depth", depth, self._sensor), state.xy)
+        z = bilinear(check_image("depth", depth, self._sensor), state.xy)
         return replace(state, depth=z, xyz_cam=backproject(self._sensor.K, state.xy, z))
 
 

@@ -17,7 +17,7 @@ import torch
 
 from etsim.data.torch_dataset import normalize_depth
 from etsim.errors import EtsimError
-from etsim.eval.baselines import epipolar_disparity, event_image
+from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
 from etsim.eval.trackers import Sensor, TrackStep, check_image, check_queries, check_step_time
 from etsim.events.representations import DEFAULT_REPRESENTATION, represent
 from etsim.events.types import to_us
@@ -247,7 +247,12 @@ class LearnedTracker:
             depth = s.K[0, 0] * s.baseline / np.maximum(disparity, 0.5)
         else:
             disparity = None
-            depth = z if k < self._refined else _bilinear_depth(self._depths[k], xy, self.cfg.depth_range_m)
+            inside = np.clip(xy, 0, [s.width - 1, s.height - 1])  # the map read at the nearest pixel inside
+            depth = (
+                z
+                if k < self._refined
+                else np.clip(bilinear(self._depths[k], inside), *self.cfg.depth_range_m)
+            )
         x = (xy[:, 0] - s.K[0, 2]) / s.K[0, 0] * depth
         y = (xy[:, 1] - s.K[1, 2]) / s.K[1, 1] * depth
         return TrackStep(
@@ -257,17 +262,3 @@ class LearnedTracker:
             disparity=disparity,
             xyz_cam=np.stack([x, y, depth], axis=1),
         )
-
-
-def _bilinear_depth(depth: np.ndarray, xy: np.ndarray, clip: tuple[float, float]) -> np.ndarray:
-    """Depth (N,) read bilinearly at ``xy`` (clamped to the image), clipped to the model's range."""
-    H, W = depth.shape
-    x = np.clip(xy[:, 0], 0, W - 1)
-    y = np.clip(xy[:, 1], 0, H - 1)
-    x0 = np.minimum(np.floor(x).astype(int), W - 2)
-    y0 = np.minimum(np.floor(y).astype(int), H - 2)
-    fx, fy = x - x0, y - y0
-    d = depth.astype(np.float64)
-    top = d[y0, x0] * (1 - fx) + d[y0, x0 + 1] * fx
-    bottom = d[y0 + 1, x0] * (1 - fx) + d[y0 + 1, x0 + 1] * fx
-    return np.clip(top * (1 - fy) + bottom * fy, *clip)

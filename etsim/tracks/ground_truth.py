@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 
 from etsim.errors import ConfigError, EtsimError
-from etsim.geometry import backproject, invert_pose, project, transform_points
+from etsim.geometry import backproject, bilinear_sample, invert_pose, project, transform_points
 from etsim.render.flow import FAR_DEPTH_M
 from etsim.render.frame import CameraView
 from etsim.sim import SceneSim
@@ -154,18 +154,6 @@ class Observation:
     body_id: np.ndarray  # (M,) int32
 
 
-def _bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
-    """Bilinear samples (M,) of a (H, W) image at points (M, 2) inside ``[0, W-1] x [0, H-1]``."""
-    H, W = image.shape
-    x0 = np.clip(np.floor(xy[:, 0]).astype(np.int64), 0, W - 2)
-    y0 = np.clip(np.floor(xy[:, 1]).astype(np.int64), 0, H - 2)
-    fx, fy = xy[:, 0] - x0, xy[:, 1] - y0
-    img = image.astype(np.float64)
-    top = img[y0, x0] * (1 - fx) + img[y0, x0 + 1] * fx
-    bottom = img[y0 + 1, x0] * (1 - fx) + img[y0 + 1, x0 + 1] * fx
-    return top * (1 - fy) + bottom * fy
-
-
 def _project_and_test(
     view: CameraView, world: np.ndarray, depth_tol_m: float, depth_tol_rel: float
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -176,7 +164,7 @@ def _project_and_test(
     H, W = view.depth.shape
     visible = (z > 0) & (xy[:, 0] >= 0) & (xy[:, 0] <= W - 1) & (xy[:, 1] >= 0) & (xy[:, 1] <= H - 1)
     idx = np.flatnonzero(visible)
-    rendered = _bilinear(view.depth, xy[idx])
+    rendered = bilinear_sample(view.depth, xy[idx])
     z_in = z[idx]
     visible[idx] = np.abs(rendered - z_in) <= np.maximum(depth_tol_m, depth_tol_rel * z_in)
     return cam, xy, visible
