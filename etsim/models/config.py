@@ -96,5 +96,5 @@ class ModelConfig(StrictModel):
 
 
 def load_model_config(ref: str | Path) -> ModelConfig:
-    """A preset name (``paper_mono``, ``paper_stereo``, ``small_mono``, ``small_stereo``) or a YAML path."""
+    """A preset name (:data:`PRESETS`, the files of ``configs/model/``) or the path of a model YAML."""
     return load_preset(ModelConfig, ref, "model")

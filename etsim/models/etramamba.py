@@ -34,8 +34,8 @@ class WindowInputs:
     ``events`` (B, T, C, H, W) and for stereo ``events_right``; for mono+depth ``depth`` (B, T, 1, H, W)
     normalised as ``etsim.data.torch_dataset.normalize_depth``. ``ref_gray`` (B, 1, H, W) is the frame the
     queries ``queries`` (B, N, 2) px were picked in; ``xy`` (B, T, N, 2) px the initial positions;
-    ``disparity`` (B, T, N) px the initial disparities (stereo); ``depth_m`` (B, T, N) initial depths for
-    mono+depth (None: read from the depth map at ``xy``); ``confidence`` (B, T, N) initial logits (None: 0).
+    ``disparity`` (B, T, N) px the initial disparities (stereo; mono+depth starts from the depth map at
+    ``xy``); ``confidence`` (B, T, N) initial logits (None: 0).
     """
 
     events: torch.Tensor
@@ -44,7 +44,6 @@ class WindowInputs:
     xy: torch.Tensor
     intrinsics: torch.Tensor  # (B, 3, 3)
     depth: torch.Tensor | None = None
-    depth_m: torch.Tensor | None = None
     events_right: torch.Tensor | None = None
     disparity: torch.Tensor | None = None
     baseline: torch.Tensor | None = None  # (B,) m
@@ -106,7 +105,7 @@ class ETraMamba(nn.Module):
             depth = fx * inp.baseline.reshape(B, 1, 1) / disparity.clamp(min=MIN_DISPARITY_PX)
         else:
             disparity = None
-            depth = inp.depth_m if inp.depth_m is not None else self._depth_at(depth_maps, xy)
+            depth = self._depth_at(depth_maps, xy)
         ref = None
         scale = xy.new_tensor([W, H])
         out = []
