@@ -49,11 +49,11 @@ from torch.utils.flop_counter import FlopCounterMode
 from etsim.files import write_text_atomic
 from etsim.models.config import PRESETS, ModelConfig, load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
-from etsim.models.loss import Targets, track_loss
+from etsim.models.loss import Targets
 from etsim.models.mamba import param_groups
 from etsim.models.selective_scan import scan_backend
 from etsim.train.config import TrainConfig
-from etsim.train.trainer import window_inputs
+from etsim.train.trainer import optimizer_step, window_inputs
 
 WIDTH, HEIGHT = 346, 260  # DAVIS346
 FOCAL_PX = 260.0
@@ -297,14 +297,8 @@ def bench_training(name: str, device: torch.device, args: argparse.Namespace) ->
             tgt: Targets = tgt,
             opt: torch.optim.Optimizer = optimizer,
         ) -> None:
-            """One optimiser step, as the trainer's loop body."""
-            with torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=amp):
-                preds = model(inp)
-            loss, _ = track_loss(preds, tgt)
-            opt.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), defaults.grad_clip)
-            opt.step()
+            """One optimiser step: the trainer's own."""
+            optimizer_step(model, inp, tgt, opt, defaults.grad_clip, amp)
 
         sec, runs = median_time(step, device, 1, args.train_steps, args.budget_s)
         rows.append(

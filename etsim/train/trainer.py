@@ -134,6 +134,29 @@ def validate_windows(model: torch.nn.Module, loader, device: torch.device) -> di
     }
 
 
+def optimizer_step(
+    net: torch.nn.Module,
+    inp: WindowInputs,
+    tgt: Targets,
+    optimizer: torch.optim.Optimizer,
+    grad_clip: float,
+    amp: bool,
+) -> dict[str, float]:
+    """One training step on a batch: forward (bf16 autocast if ``amp``), loss, backward, clip, update.
+
+    ``net`` may be the DDP wrapper; returns the loss terms for logs.
+    """
+    device_type = next(net.parameters()).device.type
+    with torch.autocast(device_type=device_type, dtype=torch.bfloat16, enabled=amp):
+        preds = net(inp)
+    loss, terms = track_loss(preds, tgt)
+    optimizer.zero_grad(set_to_none=True)
+    loss.backward()
+    torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
+    optimizer.step()
+    return terms
+
+
 def train(
     cfg: TrainConfig, out: str | os.PathLike, *, resume: bool = False, stop_after: int | None = None
 ) -> Path:
@@ -231,14 +254,7 @@ def train(
             disable=not dd.main,
         )
         for batch in bar:
-            inp, tgt = window_inputs(batch, device)
-            with torch.autocast(device_type=device.type, dtype=torch.bfloat16, enabled=amp):
-                preds = net(inp)
-            loss, terms = track_loss(preds, tgt)
-            optimizer.zero_grad(set_to_none=True)
-            loss.backward()
-            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.grad_clip)
-            optimizer.step()
+            terms = optimizer_step(net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp)
             scheduler.step()
             step += 1
             done_here += 1
