@@ -81,6 +81,30 @@ def test_resume_after_a_kill_is_exact(ci_dataset, tmp_path):
         train(_config(tmp_path, ci_dataset, lr=2e-3), killed, resume=True)
 
 
+def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset, tmp_path):
+    """Stage 2: whole sequences through the tracker's schedule, from a stage-1 model's weights."""
+    train(_config(tmp_path, ci_dataset, epochs=1), tmp_path / "windows")
+    start = _weights(tmp_path / "windows" / "model.pt")
+    cfg = _config(
+        tmp_path, ci_dataset, unroll=True, unroll_steps=12, init_from=str(tmp_path / "windows" / "model.pt")
+    )
+    one = tmp_path / "one"
+    train(cfg, one, stop_after=1)  # one AdamW step moves no weight by more than about lr
+    after = _weights(one / "last.pt")
+    params = [k for k in start if "running_" not in k and "num_batches" not in k]  # not BatchNorm statistics
+    assert max(float((after[k] - start[k]).abs().max()) for k in params) < 1.5 * cfg.lr
+    full, killed = tmp_path / "full", tmp_path / "killed"
+    train(cfg, full)
+    train(cfg, killed, stop_after=3)
+    train(cfg, killed, resume=True)
+    a, b = _weights(full / "last.pt"), _weights(killed / "last.pt")
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    other = {**TINY_MODEL, "d_model": 8}
+    (tmp_path / "other.yaml").write_text(yaml.safe_dump(other))
+    with pytest.raises(EtsimError, match="init_from weights do not fit this run's model"):
+        train(cfg.model_copy(update={"model": str(tmp_path / "other.yaml")}), tmp_path / "bad")
+
+
 def test_resume_needs_a_run(ci_dataset, tmp_path):
     with pytest.raises(EtsimError, match="nothing to resume"):
         train(_config(tmp_path, ci_dataset), tmp_path / "none", resume=True)
@@ -122,7 +146,7 @@ def test_model_overfits_two_sequences(ci_dataset):
     longest = sorted(range(len(ds.sequences)), key=lambda s: -ds.sequences[s]["timestamps"].shape[0])[:2]
     batches = []
     for length in (6, 12):  # the first partial windows and the full ones, one batch each
-        idx = [i for i, (s, _, n) in enumerate(ds.index) if s in longest and n == length]
+        idx = [i for i, (s, _, n, _) in enumerate(ds.index) if s in longest and n == length]
         batch = torch.utils.data.default_collate([ds[i] for i in idx])
         batches.append(window_inputs(batch, torch.device("cpu")))
 

@@ -2,12 +2,14 @@
 
 Window ``k`` covers steps ``[k s, k s + w)`` (``w`` the model's window, ``s = w / 2`` its stride); the
 model runs when a window's last step arrives, and also on the partial window ``[0, s)`` so the first
-refinement comes ``s`` steps after the queries, not ``w``. A window's first half starts from the previous
-window's refined estimates, its second half from a cubic-spline extrapolation of them (scipy), as the
-paper's inference does. ``step`` returns, for the current step, the refined estimate when a window ends
-there and the extrapolation otherwise; :meth:`LearnedTracker.track` runs a whole sequence offline
-through the same code and returns every step's estimate from the last window that covered it (the
-sequence's tail included).
+refinement comes ``s`` steps after the queries, not ``w`` (with the model config's ``warmup``, also on
+``[0, 2), [0, 4), ...`` before it: :func:`~etsim.train.windows.window_ending_at`). A window's known
+steps start from the previous window's refined estimates, its new ones from a cubic-spline
+extrapolation of them (scipy), as the paper's inference does; the queries' own step stays at the
+queries. ``step`` returns, for the current step, the refined estimate when a window ends there and the
+extrapolation otherwise; :meth:`LearnedTracker.track` runs a whole sequence offline through the same
+code and returns every step's estimate from the last window that covered it (the sequence's tail
+included).
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from etsim.eval.trackers import Sensor, TrackStep, check_image, check_queries, c
 from etsim.events.representations import DEFAULT_REPRESENTATION, represent
 from etsim.events.types import to_us
 from etsim.models.etramamba import ETraMamba, WindowInputs
-from etsim.train.windows import extrapolate_half
+from etsim.train.windows import extrapolate_half, window_ending_at
 
 #: Disparity assumed for queries the initial stereo match misses when no query matched: a point 2 m away.
 FALLBACK_DEPTH_M = 2.0
@@ -101,8 +103,8 @@ class LearnedTracker:
         self._raw.append((events, events_right))
         k = len(self._times) - 1
         self._extend(k)
-        if k + 1 == self.stride or (k + 1 >= self.window and (k + 1 - self.window) % self.stride == 0):
-            self._run(max(0, k + 1 - self.window), k + 1)
+        if (win := window_ending_at(k + 1, self.window, self.cfg.warmup)) is not None:
+            self._run(win.lo, win.hi)
         return self._state(k)
 
     def track(
@@ -225,6 +227,8 @@ class LearnedTracker:
             inp.baseline = torch.tensor([s.baseline], dtype=torch.float32, device=dev)
         pred = self.model(inp)[-1]
         xy = pred.xy[0].double().cpu().numpy()
+        if lo == 0:  # the queries are exact at their own step
+            xy[0] = self._q
         z = (pred.disparity if self.cfg.stereo else pred.depth)[0].double().cpu().numpy()
         logit = pred.confidence[0].double().cpu().numpy()
         for i, k in enumerate(range(lo, hi)):

@@ -60,6 +60,12 @@ class ModelConfig(StrictModel):
         description="re-extract the patches at every iteration's estimates; off: once per window at the "
         "initial estimates, which is what the paper's 568 GFLOPs (24 steps, 20 points, w = 12) count",
     )
+    warmup: bool = pydantic.Field(
+        False,
+        description="the tracker first refines [0, 2), [0, 4), ... [0, w/2) (etsim.train.windows."
+        "window_ending_at), each new step at most 2 steps of motion from an estimate; off: the partial "
+        "window [0, w/2) alone, every step from the queries",
+    )
     position_encoding: bool = pydantic.Field(True, description="add the position MLP (ablation: off)")
     temporal_encoding: bool = pydantic.Field(
         False, description="add a learned per-step embedding of the window (the paper's ablation; off)"

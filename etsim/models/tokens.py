@@ -42,6 +42,7 @@ class PatchCNN(nn.Module):
             c_in = c_out
         self.net = nn.Sequential(*layers)
         self.pool = nn.AdaptiveAvgPool2d(pool)
+        self._pooled = (pool, pool)
         pooled = c_in * pool * pool
         self.proj = nn.Identity() if pooled == d_model else nn.Linear(pooled, d_model)
 
@@ -49,7 +50,7 @@ class PatchCNN(nn.Module):
         """Features (..., d_model) of patches (..., C, P, P)."""
         lead = patches.shape[:-3]
         x = self.net(patches.reshape(-1, *patches.shape[-3:]))
-        if x.shape[-2:] != self.pool.output_size:  # already pooled size: no copy
+        if tuple(x.shape[-2:]) != self._pooled:  # already the pooled size (the strided CNN): no op
             x = self.pool(x)
         return self.proj(x.flatten(1)).reshape(*lead, -1)
 

@@ -46,7 +46,8 @@ def model_card(
 - **Machine:** {machine}
 - **Kept weights:** epoch {best.get("epoch")} (the lowest validation 2D error)
 
-Validation metrics of the kept epoch (windows of the held-out scenes, last refinement, visible points):
+Validation metrics of the kept epoch (the held-out scenes' whole sequences tracked through the
+tracker's window schedule, every point, visible steps):
 
 | metric | value |
 |---|---|

@@ -10,7 +10,15 @@ import pydantic
 from etsim.config import StrictModel, load_preset
 
 #: The training configurations shipped in ``configs/train/``.
-PRESETS = ("small_mono", "small_stereo", "small_mono_transformer", "paper_mono", "paper_stereo")
+PRESETS = (
+    "small_mono",
+    "small_stereo",
+    "small_mono_unrolled",
+    "small_stereo_unrolled",
+    "small_mono_transformer",
+    "paper_mono",
+    "paper_stereo",
+)
 
 
 class TrainConfig(StrictModel):
@@ -23,7 +31,9 @@ class TrainConfig(StrictModel):
         3, ge=0, description="scenes of the split held out for validation (the last ones by name)"
     )
     epochs: int = pydantic.Field(30, ge=1)
-    batch_size: int = pydantic.Field(16, ge=1, description="windows per optimiser step, over all processes")
+    batch_size: int = pydantic.Field(
+        16, ge=1, description="windows (sequences, unrolled) per optimiser step, over all processes"
+    )
     lr: float = pydantic.Field(1e-4, gt=0)
     lr_min: float = pydantic.Field(1e-6, ge=0, description="the cosine schedule's final learning rate")
     weight_decay: float = pydantic.Field(
@@ -34,6 +44,17 @@ class TrainConfig(StrictModel):
     init_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the simulated previous window")
     disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
+    unroll: bool = pydantic.Field(
+        False,
+        description="train on whole sequences through the tracker's window schedule, each window starting "
+        "from the model's own estimates (etsim.train.unroll); else on single windows started from the truth",
+    )
+    unroll_steps: int = pydantic.Field(
+        24, ge=2, description="steps of each unrolled sequence (from its first)"
+    )
+    init_from: str | None = pydantic.Field(
+        None, description="a model.pt whose weights start the run (same model config), e.g. a windows run"
+    )
     seed: int = pydantic.Field(0, ge=0)
     amp: Literal["auto", "off", "bf16"] = pydantic.Field(
         "auto", description="autocast: auto = bfloat16 on CUDA, off on the CPU"

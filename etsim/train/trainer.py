@@ -29,12 +29,13 @@ from etsim.errors import EtsimError
 from etsim.files import write_text_atomic
 from etsim.models.config import load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs
-from etsim.models.loss import CONFIDENCE_RADIUS_PX, Targets, track_loss
+from etsim.models.loss import Targets, track_loss
 from etsim.models.mamba import param_groups
 from etsim.train.card import model_card
 from etsim.train.checkpoint import load_checkpoint, save_checkpoint
 from etsim.train.config import TrainConfig
-from etsim.train.windows import LengthBatches, TrainWindows, WindowSpec
+from etsim.train.unroll import unrolled_step, validate_sequences
+from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec
 
 
 @dataclass(frozen=True)
@@ -100,40 +101,6 @@ def window_inputs(batch: dict[str, torch.Tensor], device: torch.device) -> tuple
     return inp, Targets(b["trajs_2d"], z, b["trajs_3d_cam"], b["visibs"])
 
 
-@torch.no_grad()
-def validate_windows(model: torch.nn.Module, loader, device: torch.device) -> dict[str, float]:
-    """Errors of the last iteration on the validation windows, averaged over visible points.
-
-    ``val_epe_px`` mean 2D error; ``val_within_3px`` fraction within the confidence radius;
-    ``val_z_err`` mean |disparity| px or |depth| m error; ``val_xyz_err_m`` mean 3D distance.
-    """
-    model.eval()
-    sums = {"epe": 0.0, "within": 0.0, "z": 0.0, "xyz": 0.0, "n": 0.0, "loss": 0.0, "batches": 0}
-    for batch in loader:
-        inp, tgt = window_inputs(batch, device)
-        preds = model(inp)
-        loss, _ = track_loss(preds, tgt)
-        p, vis = preds[-1], tgt.visible
-        err = (p.xy - tgt.xy).norm(dim=-1)[vis]
-        z = p.disparity if p.disparity is not None else p.depth
-        sums["epe"] += float(err.sum())
-        sums["within"] += float((err < CONFIDENCE_RADIUS_PX).sum())
-        sums["z"] += float((z - tgt.z).abs()[vis].sum())
-        sums["xyz"] += float((p.xyz - tgt.xyz).norm(dim=-1)[vis].sum())
-        sums["n"] += float(vis.sum())
-        sums["loss"] += float(loss)
-        sums["batches"] += 1
-    n = max(sums["n"], 1.0)
-    model.train()
-    return {
-        "val_loss": sums["loss"] / max(sums["batches"], 1),
-        "val_epe_px": sums["epe"] / n,
-        "val_within_3px": sums["within"] / n,
-        "val_z_err": sums["z"] / n,
-        "val_xyz_err_m": sums["xyz"] / n,
-    }
-
-
 def optimizer_step(
     net: torch.nn.Module,
     inp: WindowInputs,
@@ -168,7 +135,6 @@ def train(
     out = Path(out)
     device = _device(cfg, int(os.environ.get("LOCAL_RANK", "0")))
     dd = _init_distributed(device)
-    per_rank = cfg.batch_size // dd.world
     state = _load_state(out, cfg) if resume else None
     if not resume and (out / "last.pt").exists():
         raise EtsimError(
@@ -178,25 +144,22 @@ def train(
     model_cfg = load_model_config(cfg.model)
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
-    spec = WindowSpec(model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.flip)
-    stereo = model_cfg.stereo
-    train_ds = TrainWindows(
-        root, cfg.split, spec, stereo=stereo, scenes=train_scenes, seed=cfg.seed, progress=dd.main
+    spec = WindowSpec(
+        model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.flip, model_cfg.warmup
     )
-    val_loader = None
-    if val_scenes:
-        val_ds = TrainWindows(
-            root,
-            cfg.split,
-            spec,
-            stereo=stereo,
-            scenes=val_scenes,
-            seed=cfg.seed,
-            augment=False,
-            progress=dd.main,
+    stereo = model_cfg.stereo
+    common = {"stereo": stereo, "seed": cfg.seed, "progress": dd.main}
+    if cfg.unroll:
+        train_ds = TrainSequences(
+            root, cfg.split, spec, steps=cfg.unroll_steps, scenes=train_scenes, **common
         )
+    else:
+        train_ds = TrainWindows(root, cfg.split, spec, scenes=train_scenes, **common)
+    val_loader = None
+    if val_scenes:  # whole sequences, every point, one at a time: the tracker's own errors
+        val_ds = TrainSequences(root, cfg.split, spec, scenes=val_scenes, augment=False, **common)
         val_loader = torch.utils.data.DataLoader(
-            val_ds, batch_sampler=LengthBatches(val_ds, per_rank, cfg.seed, drop_last=False)
+            val_ds, batch_sampler=LengthBatches(val_ds, 1, cfg.seed, drop_last=False)
         )
     sampler = LengthBatches(train_ds, cfg.batch_size, cfg.seed, dd.rank, dd.world)
     n_steps = len(sampler)
@@ -207,6 +170,8 @@ def train(
     total_steps = n_steps * cfg.epochs
 
     model = ETraMamba(model_cfg).to(device)
+    if cfg.init_from is not None and state is None:
+        model.load_state_dict(_initial_weights(Path(cfg.init_from), model))
     optimizer = torch.optim.AdamW(param_groups(model, cfg.weight_decay), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps, eta_min=cfg.lr_min)
     step, history, best, epoch_losses = 0, [], math.inf, []
@@ -254,7 +219,13 @@ def train(
             disable=not dd.main,
         )
         for batch in bar:
-            terms = optimizer_step(net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp)
+            if cfg.unroll:
+                b = {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+                terms = unrolled_step(
+                    net, b, model_cfg.window, model_cfg.warmup, optimizer, cfg.grad_clip, amp
+                )
+            else:
+                terms = optimizer_step(net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp)
             scheduler.step()
             step += 1
             done_here += 1
@@ -271,7 +242,7 @@ def train(
         row["train_loss"] = float(np.mean(epoch_losses))
         epoch_losses = []
         if val_loader is not None:
-            row.update(validate_windows(model, val_loader, device))
+            row.update(validate_sequences(model, val_loader, model_cfg.window, model_cfg.warmup, device))
         row["wall_s"] = time.monotonic() - t_start
         history.append(row)
         if dd.main:
@@ -302,6 +273,25 @@ def _model_payload(model: ETraMamba, model_cfg, cfg: TrainConfig, row: dict) -> 
         "train_config": cfg.model_dump(mode="json"),
         "metrics": dict(row),
     }
+
+
+def _initial_weights(path: Path, model: ETraMamba) -> dict:
+    """The weights of checkpoint ``path`` to start ``model`` from: the same parameters, name for name.
+
+    Configs may differ in what has no weights (``resample``, ``iterations``, ``warmup``): a fine-tune
+    may change how the model runs.
+    """
+    weights = load_checkpoint(path).get("model")
+    if not isinstance(weights, dict):
+        raise EtsimError(f"{path}: init_from holds no model weights")
+    ours = model.state_dict()
+    wrong = sorted(set(ours) ^ set(weights)) or [k for k in ours if ours[k].shape != weights[k].shape]
+    if wrong:
+        raise EtsimError(
+            f"{path}: init_from weights do not fit this run's model ({len(wrong)} tensors differ, "
+            f"e.g. {wrong[0]}): it was trained with another model config"
+        )
+    return weights
 
 
 def _load_state(out: Path, cfg: TrainConfig) -> dict:

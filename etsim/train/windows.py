@@ -4,12 +4,15 @@ Each item is one window of one sequence, with ``points`` of its points (drawn wi
 there are enough, in a random order) and the initial estimates the streaming tracker
 (``etsim.eval.learned``) would give the model there. Its two kinds of window:
 
-- ``first``: the partial window ``[0, w/2)`` the tracker refines first; every step starts at the query;
-- ``continued``: a full window ``[k w/2, k w/2 + w)``; its first half comes from a previous window (the
-  truth plus ``init_noise_px`` of noise), the second half is extrapolation of it by a smoothing
-  cubic spline (:func:`extrapolate_half`), as the tracker initialises each new half-window.
+- the first window ``[0, w/2)`` (or, with the model's ``warmup``, ``[0, 2)``) the tracker refines first:
+  every step starts at the query;
+- every later window of the schedule (:func:`window_schedule`): its known steps come from a previous
+  window (the truth plus ``init_noise_px`` of noise), the new ones are extrapolation of them by a
+  smoothing cubic spline (:func:`extrapolate_half`), as the tracker initialises each new half-window.
 
-Windows of one length batch together (:class:`LengthBatches`).
+Windows of one length batch together (:class:`LengthBatches`). :class:`TrainSequences` holds whole
+sequences instead, for unrolled training through the tracker's schedule (:func:`window_schedule`,
+:mod:`etsim.train.unroll`), where each window starts from the model's own earlier estimates.
 
 Augmentations, and why: point subsets and orders (points have no order, and the spatial scans must not
 learn one); random init noise (the previous window is never exact); for mono+depth a horizontal flip of
@@ -44,7 +47,7 @@ SPLINE_LAM = 10.0
 
 
 @functools.cache
-def _extrapolation_operator(known: int, total: int) -> np.ndarray:
+def extrapolation_operator(known: int, total: int) -> np.ndarray:
     """The (total - known, known) matrix taking known positions to the extrapolated ones.
 
     The smoothing cubic spline is linear in the data for a fixed lam, so the operator is the spline of
@@ -75,8 +78,47 @@ def extrapolate_half(known: np.ndarray, total: int) -> np.ndarray:
         return known[:total].copy()
     if k == 1:
         return np.repeat(known, total, axis=0)
-    E = _extrapolation_operator(k, total)
+    E = extrapolation_operator(k, total)
     return np.concatenate([known, np.tensordot(E, known, axes=(1, 0))], axis=0)
+
+
+@dataclass(frozen=True)
+class Window:
+    """One refinement of the streaming tracker: steps ``[lo, hi)``, of which ``[lo, known)`` hold estimates.
+
+    The steps ``[known, hi)`` are new: they start from the extrapolation of ``[max(0, known - w/2), known)``.
+    """
+
+    lo: int
+    known: int
+    hi: int
+
+
+def _first_ends(window: int, warmup: bool) -> list[int]:
+    """Where the windows ``[0, n)`` before the first full one end: the stride (``warmup``: every 2 steps)."""
+    stride = window // 2
+    return sorted(set(range(2, stride + 1, 2) if warmup else ()) | {stride})
+
+
+def window_ending_at(n: int, window: int, warmup: bool = False) -> Window | None:
+    """The window the tracker refines once ``n`` steps (``0 .. n-1``) are in, or None.
+
+    First the partial window ``[0, w/2)``, preceded with ``warmup`` by ``[0, 2), [0, 4), ...``, so no new
+    step starts more than 2 steps of motion from an estimate (a window started at the queries alone
+    must find points that moved up to w/2 steps' worth). Then the sliding windows ``[k w/2, k w/2 + w)``.
+    """
+    stride, ends = window // 2, _first_ends(window, warmup)
+    if n in ends:
+        i = ends.index(n)
+        return Window(0, ends[i - 1] if i else 0, n)
+    if n >= window and (n - window) % stride == 0:
+        return Window(n - window, n - stride, n)
+    return None
+
+
+def window_schedule(steps: int, window: int, warmup: bool = False) -> list[Window]:
+    """Every window the streaming tracker refines over a sequence of ``steps`` steps, in order."""
+    return [w for n in range(1, steps + 1) if (w := window_ending_at(n, window, warmup)) is not None]
 
 
 @dataclass(frozen=True)
@@ -88,6 +130,26 @@ class WindowSpec:
     init_noise_px: float = 1.0
     disparity_noise_px: float = 1.0
     flip: bool = True
+    warmup: bool = False  # the model config's: which windows the tracker's schedule has
+
+
+def cache_sequences(
+    root: str | os.PathLike, split: str, stereo: bool, scenes: set[str] | None, progress: bool
+) -> list[dict[str, torch.Tensor]]:
+    """The :class:`EvdDataset` items of ``split`` (only ``scenes``, if given), events as float16."""
+    ds = EvdDataset(root, split, cameras="stereo" if stereo else "left")
+    keep = [i for i, sid in enumerate(ds.ids) if scenes is None or sid.split("/")[0] in scenes]
+    if not keep:
+        raise EtsimError(f"{root}: no sequences of split {split!r} in scenes {sorted(scenes or [])}")
+    sequences = []
+    for i in tqdm(keep, desc=f"caching {split} sequences", disable=not progress):
+        item = ds[i]
+        for key in ("events", "events_right"):
+            if key in item:
+                item[key] = item[key].half()
+        sequences.append(item)
+    ds.close()
+    return sequences
 
 
 class TrainWindows(torch.utils.data.Dataset):
@@ -111,27 +173,15 @@ class TrainWindows(torch.utils.data.Dataset):
     ):
         self.spec, self.stereo, self.seed, self.augment = spec, stereo, seed, augment
         self.epoch = 0
-        ds = EvdDataset(root, split, cameras="stereo" if stereo else "left")
-        keep = [i for i, sid in enumerate(ds.ids) if scenes is None or sid.split("/")[0] in scenes]
-        if not keep:
-            raise EtsimError(f"{root}: no sequences of split {split!r} in scenes {sorted(scenes or [])}")
-        self.sequences = []
-        for i in tqdm(keep, desc=f"caching {split} sequences", disable=not progress):
-            item = ds[i]
-            for key in ("events", "events_right"):
-                if key in item:
-                    item[key] = item[key].half()
-            self.sequences.append(item)
-        ds.close()
-        w, half = spec.window, spec.window // 2
-        #: (sequence, first step, length); the length-``w/2`` window at step 0 is the ``first`` one.
-        self.index: list[tuple[int, int, int]] = []
+        self.sequences = cache_sequences(root, split, stereo, scenes, progress)
+        w = spec.window
+        #: (sequence, first step, length, known steps): the windows of the tracker's schedule.
+        self.index: list[tuple[int, int, int, int]] = []
         for s, item in enumerate(self.sequences):
             T = item["timestamps"].shape[0]
             if T < w:
                 raise EtsimError(f"sequence {item['id']} has {T} steps, fewer than the window of {w}")
-            self.index.append((s, 0, half))
-            self.index += [(s, start, w) for start in range(0, T - w + 1, half)]
+            self.index += [(s, v.lo, v.hi - v.lo, v.known - v.lo) for v in window_schedule(T, w, spec.warmup)]
 
     def set_epoch(self, epoch: int) -> None:
         """Draw this epoch's augmentations (call before iterating, in every process)."""
@@ -142,8 +192,7 @@ class TrainWindows(torch.utils.data.Dataset):
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         """Window ``i``: sensor data, initial estimates, targets (see the module docstring)."""
-        s, start, w = self.index[i]
-        first = w < self.spec.window
+        s, start, w, known = self.index[i]
         seq = self.sequences[s]
         rng = np.random.default_rng((self.seed, self.epoch, i))
         spec = self.spec
@@ -162,13 +211,13 @@ class TrainWindows(torch.utils.data.Dataset):
             "trajs_3d_cam": seq["trajs_3d_cam"][sl][:, pts],
             "visibs": seq["visibs"][sl][:, pts],
         }
-        out["xy_init"] = torch.from_numpy(self._init(gt_xy, first, spec.init_noise_px, rng)).float()
+        out["xy_init"] = torch.from_numpy(self._init(gt_xy, known, spec.init_noise_px, rng)).float()
         if self.stereo:
             out["events_right"] = seq["events_right"][sl].float()
             out["baseline"] = seq["baseline"]
             gt_d = seq["disparity"][sl][:, pts].numpy().astype(np.float64)[..., None]
             out["disparity"] = seq["disparity"][sl][:, pts]
-            d0 = self._init(gt_d, first, spec.disparity_noise_px, rng)[..., 0]
+            d0 = self._init(gt_d, known, spec.disparity_noise_px, rng)[..., 0]
             out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
         else:
             out["depth"] = seq["depth"][sl]
@@ -176,18 +225,90 @@ class TrainWindows(torch.utils.data.Dataset):
             out = _flip(out)
         return out
 
-    def _init(self, gt: np.ndarray, first: bool, noise: float, rng: np.random.Generator) -> np.ndarray:
+    def _init(self, gt: np.ndarray, known: int, noise: float, rng: np.random.Generator) -> np.ndarray:
         """Initial estimates (w, n, c) from the truth ``gt`` (w, n, c), as the tracker would start them.
 
-        ``first``: the exact first value everywhere (the queries, or the matched disparity plus noise for
-        ``c == 1``); else the first half plus noise, extrapolated.
+        No ``known`` steps: the exact first value everywhere (the queries, or the matched disparity plus
+        noise for ``c == 1``); else the known steps plus noise, extrapolated.
         """
-        if first:
+        if not known:
             start = gt[0] + (rng.normal(0.0, noise, gt[0].shape) if gt.shape[-1] == 1 else 0.0)
             return np.repeat(start[None], len(gt), axis=0)
-        half = len(gt) // 2
-        known = gt[:half] + rng.normal(0.0, noise, gt[:half].shape)
-        return extrapolate_half(known, len(gt))
+        estimates = gt[:known] + rng.normal(0.0, noise, gt[:known].shape)
+        return extrapolate_half(estimates, len(gt))
+
+
+class TrainSequences(torch.utils.data.Dataset):
+    """Whole sequences of ``split`` from their first step, cut to at most ``steps`` steps, for unrolling.
+
+    An item holds what a :class:`TrainWindows` item holds over all its steps, without initial estimates
+    (the unroll makes them, :mod:`etsim.train.unroll`) but with ``disparity_init`` (N,) for stereo: the
+    truth at the queries plus ``disparity_noise_px`` of noise, standing in for the tracker's stereo match.
+    The same augmentations, drawn the same way; ``index`` holds (sequence, 0, length) for batching.
+    """
+
+    def __init__(
+        self,
+        root: str | os.PathLike,
+        split: str,
+        spec: WindowSpec,
+        *,
+        stereo: bool,
+        steps: int | None = None,
+        scenes: set[str] | None = None,
+        seed: int = 0,
+        augment: bool = True,
+        progress: bool = True,
+    ):
+        self.spec, self.stereo, self.seed, self.augment = spec, stereo, seed, augment
+        self.epoch = 0
+        self.sequences = cache_sequences(root, split, stereo, scenes, progress)
+        self.index = []
+        for s, item in enumerate(self.sequences):
+            T = item["timestamps"].shape[0]
+            if T < 2:
+                raise EtsimError(f"sequence {item['id']} has {T} steps; unrolling needs at least 2")
+            self.index.append((s, 0, T if steps is None else min(T, steps)))
+
+    def set_epoch(self, epoch: int) -> None:
+        """Draw this epoch's augmentations (call before iterating, in every process)."""
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
+        """Sequence ``i``'s first ``length`` steps, a subset of its points, maybe flipped."""
+        s, _, T = self.index[i]
+        seq, spec = self.sequences[s], self.spec
+        rng = np.random.default_rng((self.seed, self.epoch, i))
+        n_all = seq["trajs_2d"].shape[1]
+        if not self.augment:  # validation: every point, in order
+            pts = torch.arange(n_all)
+        else:
+            n = spec.points
+            pts = rng.permutation(n_all)[:n] if n_all >= n else rng.choice(n_all, n, replace=True)
+            pts = torch.from_numpy(pts)
+        out = {
+            "events": seq["events"][:T].float(),
+            "ref_gray": seq["ref_gray"],
+            "queries": seq["trajs_2d"][0][pts],
+            "intrinsics": seq["intrinsics"][0],
+            "trajs_2d": seq["trajs_2d"][:T][:, pts],
+            "trajs_3d_cam": seq["trajs_3d_cam"][:T][:, pts],
+            "visibs": seq["visibs"][:T][:, pts],
+        }
+        if self.stereo:
+            out["events_right"] = seq["events_right"][:T].float()
+            out["baseline"] = seq["baseline"]
+            out["disparity"] = seq["disparity"][:T][:, pts]
+            d0 = out["disparity"][0].numpy() + rng.normal(0.0, spec.disparity_noise_px, len(pts))
+            out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
+        else:
+            out["depth"] = seq["depth"][:T]
+        if self.augment and not self.stereo and spec.flip and rng.random() < 0.5:
+            out = _flip(out)
+        return out
 
 
 class LengthBatches(torch.utils.data.Sampler):
@@ -201,7 +322,7 @@ class LengthBatches(torch.utils.data.Sampler):
 
     def __init__(
         self,
-        windows: TrainWindows,
+        windows: TrainWindows | TrainSequences,
         batch_size: int,
         seed: int,
         rank: int = 0,
@@ -222,7 +343,7 @@ class LengthBatches(torch.utils.data.Sampler):
     def global_batches(self) -> list[np.ndarray]:
         """All global batches of the epoch, in order."""
         rng = np.random.default_rng((self.seed, self.epoch, 7))
-        lengths = np.array([length for _, _, length in self.windows.index])
+        lengths = np.array([entry[2] for entry in self.windows.index])
         batches = []
         for length in np.unique(lengths):
             idx = rng.permutation(np.flatnonzero(lengths == length))
@@ -240,12 +361,14 @@ class LengthBatches(torch.utils.data.Sampler):
 
 
 def _flip(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """The window mirrored left-right: images along W, x -> W-1-x, cx -> W-1-cx, camera X -> -X."""
+    """The window (or sequence) mirrored left-right: images along W, x -> W-1-x, cx -> W-1-cx, X -> -X."""
     W = item["events"].shape[-1]
     out = dict(item)
     for key in ("events", "depth", "ref_gray"):
         out[key] = item[key].flip(-1)
     for key in ("queries", "trajs_2d", "xy_init"):
+        if key not in item:
+            continue
         xy = item[key].clone()
         xy[..., 0] = (W - 1) - xy[..., 0]
         out[key] = xy

@@ -1,0 +1,164 @@
+"""Unrolled training: the tracker's window schedule, windows started as the tracker starts them, scoring."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from etsim.eval.learned import LearnedTracker
+from etsim.eval.trackers import Sensor
+from etsim.events.types import make_events
+from etsim.models.config import ModelConfig
+from etsim.models.etramamba import Prediction, backproject
+from etsim.train.unroll import unroll, validate_sequences
+from etsim.train.windows import TrainWindows, Window, WindowSpec, extrapolate_half, window_schedule
+
+H, W, N, T = 40, 50, 3, 27
+K = np.array([[40.0, 0, (W - 1) / 2], [0, 40.0, (H - 1) / 2], [0, 0, 1]])
+CFG = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+
+
+def test_schedule_slides_by_half_a_window_after_the_partial_first_one():
+    assert window_schedule(27, 12) == [
+        Window(0, 0, 6),
+        Window(0, 6, 12),
+        Window(6, 12, 18),
+        Window(12, 18, 24),
+    ]
+    assert window_schedule(27, 12, warmup=True) == [
+        Window(0, 0, 2),
+        Window(0, 2, 4),
+        Window(0, 4, 6),
+        Window(0, 6, 12),
+        Window(6, 12, 18),
+        Window(12, 18, 24),
+    ]
+    assert [(w.lo, w.known, w.hi) for w in window_schedule(17, 8, warmup=True)] == [
+        (0, 0, 2),
+        (0, 2, 4),
+        (0, 4, 8),
+        (4, 8, 12),
+        (8, 12, 16),
+    ]
+
+
+class _Recorder(torch.nn.Module):
+    """Answers the c-th window it is called on with the truth of those steps plus ``c`` x (0.3, -0.2) px
+    (so the estimates carried on are not the truth) and confidence logit c; records the inputs."""
+
+    def __init__(self, cfg: ModelConfig, truth: np.ndarray, windows: list[tuple[int, int]]):
+        super().__init__()
+        self.cfg, self.truth, self.windows = cfg, truth, windows
+        self.inputs: list[tuple[np.ndarray, np.ndarray]] = []
+        self.anchor = torch.nn.Parameter(torch.zeros(()))
+
+    def forward(self, inp, iterations=None):
+        c = len(self.inputs)
+        lo, hi = self.windows[c]
+        assert inp.xy.shape[1] == hi - lo, (c, inp.xy.shape)
+        self.inputs.append((inp.xy[0].double().numpy().copy(), inp.confidence[0].double().numpy().copy()))
+        xy = torch.as_tensor(self.truth[lo:hi] + c * np.array([0.3, -0.2]), dtype=torch.float32)[None]
+        depth = torch.full(xy.shape[:3], 2.0) + self.anchor
+        return [
+            Prediction(xy, depth, backproject(xy, depth, inp.intrinsics), torch.full(depth.shape, float(c)))
+        ]
+
+
+def _truth() -> np.ndarray:
+    start = np.array([[10.0, 10.0], [25.0, 20.0], [40.0, 30.0]])
+    return np.stack([start + [1.5 * k + 0.02 * k * k, 0.5 * k] for k in range(T)])
+
+
+def _batch(truth: np.ndarray) -> dict[str, torch.Tensor]:
+    xy = torch.as_tensor(truth, dtype=torch.float32)
+    depth = torch.full((T, N), 2.0)
+    Kt = torch.as_tensor(K, dtype=torch.float32)
+    return {
+        "events": torch.zeros(1, T, 10, H, W),
+        "depth": torch.zeros(1, T, 1, H, W),
+        "ref_gray": torch.zeros(1, 1, H, W),
+        "queries": xy[None, 0],
+        "intrinsics": Kt[None],
+        "trajs_2d": xy[None],
+        "trajs_3d_cam": backproject(xy[None], depth[None], Kt[None]),
+        "visibs": torch.ones(1, T, N, dtype=torch.bool),
+    }
+
+
+@pytest.mark.parametrize("warmup", [False, True])
+def test_unroll_starts_every_window_as_the_streaming_tracker_does(warmup):
+    truth = _truth()
+    cfg = CFG.model_copy(update={"warmup": warmup})
+    windows = [(w.lo, w.hi) for w in window_schedule(T, 12, warmup)] + [(T - 12, T)]  # and the offline tail
+    tracked = _Recorder(cfg, truth, windows)
+    rng = np.random.default_rng(0)
+    events = [
+        make_events(rng.integers(0, W, 20), rng.integers(0, H, 20), np.full(20, k * 4166), True)
+        for k in range(T)
+    ]
+    LearnedTracker(tracked).track(
+        truth[0],
+        np.zeros((H, W), np.float32),
+        np.arange(T) / 240.0,
+        events,
+        Sensor(K, W, H),
+        depths=np.full((T, H, W), 2.0, np.float32),
+    )
+    unrolled = _Recorder(cfg, truth, windows)
+    seen = []
+    est = unroll(
+        unrolled, _batch(truth), 12, lambda preds, tgt: seen.append(tgt.xy.shape[1]), warmup=warmup, tail=True
+    )
+    assert seen == [hi - lo for lo, hi in windows]
+    assert len(tracked.inputs) == len(unrolled.inputs) == len(windows)
+    for c, ((xy_a, conf_a), (xy_b, conf_b)) in enumerate(zip(tracked.inputs, unrolled.inputs, strict=True)):
+        np.testing.assert_allclose(xy_b, xy_a, atol=1e-4, err_msg=f"window {c}")
+        np.testing.assert_allclose(conf_b, conf_a, atol=1e-6, err_msg=f"window {c}")
+    # the first window starts at the queries; later ones carry the previous answers (offset), not the truth
+    first = windows[0][1]
+    np.testing.assert_allclose(unrolled.inputs[0][0], np.repeat(truth[:1], first, axis=0), atol=1e-5)
+    c = len(windows) - 4  # [0, 12): its known steps 1..5 carry the answer of the window before (c - 1)
+    np.testing.assert_allclose(
+        unrolled.inputs[c][0][1:6], truth[1:6] + (c - 1) * np.array([0.3, -0.2]), atol=1e-5
+    )
+    last = len(windows) - 1
+    np.testing.assert_allclose(est.xy[0, -1].numpy(), truth[-1] + last * np.array([0.3, -0.2]), atol=1e-4)
+    np.testing.assert_allclose(est.xy[0, 0].numpy(), truth[0], atol=1e-6)  # the queries' own step is pinned
+
+
+class _Still(torch.nn.Module):
+    """Answers every window with its initial estimates: a tracker that never moves its points."""
+
+    def __init__(self):
+        super().__init__()
+        self.cfg = CFG
+        self.anchor = torch.nn.Parameter(torch.zeros(()))
+
+    def forward(self, inp, iterations=None):
+        xy = inp.xy + self.anchor
+        depth = torch.full(xy.shape[:3], 2.0)
+        return [Prediction(xy, depth, backproject(xy, depth, inp.intrinsics), torch.zeros(xy.shape[:3]))]
+
+
+def test_validation_scores_estimates_against_the_truth():
+    truth = _truth()
+    batch = _batch(truth)
+    # every step stays at the query (the extrapolation of a constant is constant): errors by hand
+    metrics = validate_sequences(_Still(), [batch], 12, False, torch.device("cpu"))
+    err = np.linalg.norm(truth - truth[0], axis=-1)
+    assert np.isclose(metrics["val_epe_px"], err.mean(), atol=1e-4)
+    assert np.isclose(metrics["val_within_3px"], (err < 3.0).mean())
+    assert np.isclose(metrics["val_z_err"], 0.0, atol=1e-6)
+
+
+def test_single_windows_follow_the_same_schedule(ci_dataset):
+    """Stage-1 windows (started from the truth) are the tracker's windows, warm-up included."""
+    spec = WindowSpec(12, 4, init_noise_px=0.0, warmup=True)
+    ds = TrainWindows(ci_dataset, "train", spec, stereo=False, augment=False, progress=False)
+    T = ds.sequences[0]["timestamps"].shape[0]
+    entries = [(lo, n, known) for s, lo, n, known in ds.index if s == 0]
+    assert entries == [(w.lo, w.hi - w.lo, w.known - w.lo) for w in window_schedule(T, 12, warmup=True)]
+    second = ds[1]  # [0, 4): steps 0, 1 known (noise 0), 2, 3 on the line through them
+    truth = second["trajs_2d"].double().numpy()
+    np.testing.assert_allclose(second["xy_init"].numpy(), extrapolate_half(truth[:2], 4), atol=1e-4)
