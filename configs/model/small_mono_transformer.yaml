@@ -16,3 +16,4 @@ pos_hidden: 64
 fusion_hidden: 128
 head_hidden: 64
 affine_hidden: 32
+shift_radius: 3  # the same tokens as small_mono (its shift correlations included)

@@ -19,3 +19,7 @@ pos_hidden: 64
 fusion_hidden: 128
 head_hidden: 64
 affine_hidden: 32
+# Beyond the paper: the 7 x 7 shift correlations of consecutive steps' event patches (+-6 px at 2 px cells)
+# beside its scalar rho, the displacement evidence KLT aligns event frames with. On the held-out scenes,
+# tracked whole, stage 1 reached a lower 2D error with them (README, E-TraMamba); paper_* keep rho alone.
+shift_radius: 3

@@ -60,6 +60,13 @@ class ModelConfig(StrictModel):
         description="re-extract the patches at every iteration's estimates; off: once per window at the "
         "initial estimates, which is what the paper's 568 GFLOPs (24 steps, 20 points, w = 12) count",
     )
+    shift_radius: int = pydantic.Field(
+        0,
+        ge=0,
+        description="add to rho the (2r+1)^2 normalised correlations of consecutive steps' event patches at "
+        "shifts up to r pooled cells (etsim.models.tokens.shift_correlation); 0: rho alone, the paper's",
+    )
+    shift_pool: int = pydantic.Field(2, ge=1, description="pooling of the patches for the shift correlations")
     warmup: bool = pydantic.Field(
         False,
         description="the tracker first refines [0, 2), [0, 4), ... [0, w/2) (etsim.train.windows."

@@ -19,7 +19,7 @@ from etsim.errors import EtsimError
 from etsim.models.config import ModelConfig
 from etsim.models.heads import BinHead, ScalarHead
 from etsim.models.refinement import build_backbone
-from etsim.models.tokens import AffinePredictor, PatchCNN, affine_patches, mlp
+from etsim.models.tokens import AffinePredictor, PatchCNN, affine_patches, mlp, shift_correlation
 
 #: Width of the disparity head's prior around the current disparity, px (see BinHead.forward).
 DISPARITY_PRIOR_PX = 4.0
@@ -71,7 +71,8 @@ class ETraMamba(nn.Module):
         self.patch_cnn = PatchCNN(cfg.input_channels, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.ref_cnn = PatchCNN(1, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.affine = AffinePredictor(d, cfg.affine_hidden)
-        self.corr_mlp = mlp((3 if cfg.stereo else 4, cfg.corr_hidden, d), final_relu=True)
+        corr_in = (3 if cfg.stereo else 4) + (2 * cfg.shift_radius + 1) ** 2 * (cfg.shift_radius > 0)
+        self.corr_mlp = mlp((corr_in, cfg.corr_hidden, d), final_relu=True)
         self.pos_mlp = mlp((2, cfg.pos_hidden, d), final_relu=False)
         if cfg.stereo:
             self.fusion = mlp((2 * d, d, d), final_relu=False)
@@ -148,17 +149,20 @@ class ETraMamba(nn.Module):
         xy: torch.Tensor,
         disparity: torch.Tensor | None,
     ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
-        """Patch features (B, T, N, d) at ``xy``, the patch correlation rho (B, T, N), right-view features.
+        """Patch features (B, T, N, d) at ``xy``, the correlations (B, T, N, 1 [+ shifts]), right features.
 
         rho is the mean over the patch of P_t * P_{t-1} of the left event patches (values in [0, 1]); the
-        first step of the window is compared with itself.
+        first step of the window is compared with itself. With ``shift_radius`` the shift correlations
+        (:func:`~etsim.models.tokens.shift_correlation`) follow it.
         """
         B, T = xy.shape[:2]
         size = self.cfg.patch_size
         patches = extract_patches(images, xy.flatten(0, 1), size).unflatten(0, (B, T))
         dims = (-3, -2, -1)
         first = patches[:, :1].square().mean(dim=dims)  # step 0 against itself
-        rho = torch.cat([first, (patches[:, 1:] * patches[:, :-1]).mean(dim=dims)], dim=1)
+        rho = torch.cat([first, (patches[:, 1:] * patches[:, :-1]).mean(dim=dims)], dim=1)[..., None]
+        if self.cfg.shift_radius:
+            rho = torch.cat([rho, shift_correlation(patches, self.cfg.shift_radius, self.cfg.shift_pool)], -1)
         if depth_maps is not None:
             depth_patches = extract_patches(depth_maps, xy.flatten(0, 1), size).unflatten(0, (B, T))
             patches = torch.cat([patches, depth_patches], dim=3)
@@ -187,7 +191,7 @@ class ETraMamba(nn.Module):
         return (lo + norm * (hi - lo)).clamp(lo, hi)
 
     def _correlation(self, rho: torch.Tensor, xy: torch.Tensor, depth: torch.Tensor) -> torch.Tensor:
-        """(dx, dy[, dd], rho) per token: the motion of the estimates since the previous step, and rho.
+        """(dx, dy[, dd], rho[, shifts]) per token: the estimates' motion since the previous step, and rho.
 
         dx, dy are divided by the x/y heads' range so they are O(1); the window's first step has zero motion.
         """
@@ -195,7 +199,7 @@ class ETraMamba(nn.Module):
         parts = [dxy]
         if not self.cfg.stereo:
             parts.append((depth - torch.cat([depth[:, :1], depth[:, :-1]], dim=1))[..., None])
-        parts.append(rho[..., None])
+        parts.append(rho)
         return torch.cat(parts, dim=-1)
 
     def _check(self, inp: WindowInputs) -> None:

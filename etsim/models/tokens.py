@@ -105,3 +105,30 @@ def affine_patches(
         image, grid.reshape(B, M * size, size, 2), mode="bilinear", padding_mode="zeros", align_corners=True
     )  # (B, C, M * size, size)
     return out.reshape(B, C, M, size, size).permute(0, 2, 1, 3, 4)
+
+
+def shift_correlation(patches: torch.Tensor, radius: int, pool: int) -> torch.Tensor:
+    """Normalised correlations (B, T, N, (2r+1)^2) of each step's event patch with the previous step's.
+
+    The patches (B, T, N, C, P, P) are summed over channels (an event-density image, what KLT on event
+    frames aligns), average-pooled by ``pool`` and made zero-mean; the previous step's centre
+    ``(S - 2r)^2`` is slid over this step's at shifts of ``-r .. r`` cells (row-major, y then x) and
+    divided by its own energy, so a structure that moved by ``(dx, dy)`` cells peaks near 1 at that
+    shift. Step 0 is compared with itself.
+    Computed without gradients: the patches are data read at detached estimates.
+    """
+    B, T, N = patches.shape[:3]
+    P = patches.shape[-1]
+    with torch.no_grad():
+        q = F.avg_pool2d(patches.sum(dim=3).reshape(B * T * N, 1, P, P), pool)
+        q = q - q.mean(dim=(-2, -1), keepdim=True)  # zero mean: a uniform level is no evidence of motion
+        S = q.shape[-1]
+        k = S - 2 * radius
+        if k < 1:
+            raise ValueError(f"shift radius {radius} leaves no overlap in pooled patches of {S} cells")
+        q = q.reshape(B, T, N, S, S)
+        previous = torch.cat([q[:, :1], q[:, :-1]], dim=1)[..., radius : radius + k, radius : radius + k]
+        kernels = previous.reshape(B * T * N, 1, k, k)
+        out = F.conv2d(q.reshape(1, B * T * N, S, S), kernels, groups=B * T * N)  # depthwise: one per token
+        energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
+        return (out.reshape(B * T * N, -1) / energy[:, None]).reshape(B, T, N, -1)

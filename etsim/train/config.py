@@ -52,6 +52,11 @@ class TrainConfig(StrictModel):
     unroll_steps: int = pydantic.Field(
         24, ge=2, description="steps of each unrolled sequence (from its first)"
     )
+    warmup: bool | None = pydantic.Field(
+        None,
+        description="set the model config's warmup for this run (stage 2 turns the warm-up windows on); "
+        "None: the model config's",
+    )
     init_from: str | None = pydantic.Field(
         None, description="a model.pt whose weights start the run (same model config), e.g. a windows run"
     )

@@ -142,6 +142,8 @@ def train(
         )
     torch.manual_seed(cfg.seed)
     model_cfg = load_model_config(cfg.model)
+    if cfg.warmup is not None:
+        model_cfg = model_cfg.model_copy(update={"warmup": cfg.warmup})
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
     spec = WindowSpec(
@@ -162,11 +164,10 @@ def train(
             val_ds, batch_sampler=LengthBatches(val_ds, 1, cfg.seed, drop_last=False)
         )
     sampler = LengthBatches(train_ds, cfg.batch_size, cfg.seed, dd.rank, dd.world)
+    unit = "sequences (unrolled)" if cfg.unroll else "windows"
     n_steps = len(sampler)
     if n_steps < 1:
-        raise EtsimError(
-            f"{root}: {len(train_ds)} training windows, fewer than one batch of {cfg.batch_size}"
-        )
+        raise EtsimError(f"{root}: {len(train_ds)} training {unit}, fewer than one batch of {cfg.batch_size}")
     total_steps = n_steps * cfg.epochs
 
     model = ETraMamba(model_cfg).to(device)
@@ -188,7 +189,7 @@ def train(
         out.mkdir(parents=True, exist_ok=True)
         write_text_atomic(out / "config.yaml", dump_yaml(cfg))
         tqdm.write(
-            f"training {cfg.model} on {len(train_ds)} windows ({n_steps} steps per epoch) with {dd.world} "
+            f"training {cfg.model} on {len(train_ds)} {unit} ({n_steps} steps per epoch) with {dd.world} "
             f"process{'es' if dd.world > 1 else ''} on {device}; run directory {out}"
         )
 
