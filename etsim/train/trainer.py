@@ -34,7 +34,7 @@ from etsim.models.mamba import param_groups
 from etsim.train.card import model_card
 from etsim.train.checkpoint import load_checkpoint, save_checkpoint
 from etsim.train.config import TrainConfig
-from etsim.train.unroll import unrolled_step, validate_sequences
+from etsim.train.unroll import batch_to, unrolled_step, validate_sequences
 from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec
 
 
@@ -84,7 +84,7 @@ def split_scenes(root: Path, split: str, val_scenes: int) -> tuple[set[str], set
 
 def window_inputs(batch: dict[str, torch.Tensor], device: torch.device) -> tuple[WindowInputs, Targets]:
     """Model inputs and loss targets of a collated batch of :class:`TrainWindows` items."""
-    b = {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+    b = batch_to(batch, device)
     stereo = "events_right" in b
     inp = WindowInputs(
         events=b["events"],
@@ -221,9 +221,14 @@ def train(
         )
         for batch in bar:
             if cfg.unroll:
-                b = {k: v.to(device, non_blocking=True) for k, v in batch.items()}
                 terms = unrolled_step(
-                    net, b, model_cfg.window, model_cfg.warmup, optimizer, cfg.grad_clip, amp
+                    net,
+                    batch_to(batch, device),
+                    model_cfg.window,
+                    model_cfg.warmup,
+                    optimizer,
+                    cfg.grad_clip,
+                    amp,
                 )
             else:
                 terms = optimizer_step(net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp)

@@ -31,6 +31,11 @@ class Estimates:
     logit: torch.Tensor  # (B, T, N) confidence logits
 
 
+def batch_to(batch: dict[str, torch.Tensor], device: torch.device) -> dict[str, torch.Tensor]:
+    """A collated batch's tensors on ``device``."""
+    return {k: v.to(device, non_blocking=True) for k, v in batch.items()}
+
+
 def _extrapolate(values: torch.Tensor, win: Window, stride: int) -> None:
     """Fill ``values[:, known:hi]`` (time on dim 1) in place from ``[max(0, known - stride), known)``."""
     if win.known == 0:
@@ -158,7 +163,7 @@ def validate_sequences(
         sums["windows"] += 1
 
     for batch in loader:
-        b = {k: v.to(device) for k, v in batch.items()}
+        b = batch_to(batch, device)
         est = unroll(model, b, window, on_window, warmup=warmup, tail=True)
         vis = b["visibs"].bool()
         err = (est.xy - b["trajs_2d"]).norm(dim=-1)[vis]

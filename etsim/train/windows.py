@@ -152,7 +152,70 @@ def cache_sequences(
     return sequences
 
 
-class TrainWindows(torch.utils.data.Dataset):
+class _CachedSequences(torch.utils.data.Dataset):
+    """The cached sequences of ``split`` and what both item kinds share: epoch, points, slicing, flip."""
+
+    def __init__(
+        self,
+        root: str | os.PathLike,
+        split: str,
+        spec: WindowSpec,
+        stereo: bool,
+        scenes: set[str] | None,
+        seed: int,
+        augment: bool,
+        progress: bool,
+    ):
+        self.spec, self.stereo, self.seed, self.augment = spec, stereo, seed, augment
+        self.epoch = 0
+        self.sequences = cache_sequences(root, split, stereo, scenes, progress)
+        self.index: list[tuple[int, ...]] = []  # (sequence, first step, length, ...) for LengthBatches
+
+    def set_epoch(self, epoch: int) -> None:
+        """Draw this epoch's augmentations (call before iterating, in every process)."""
+        self.epoch = epoch
+
+    def __len__(self) -> int:
+        return len(self.index)
+
+    def _rng(self, i: int) -> np.random.Generator:
+        """Item ``i``'s random draws of this epoch."""
+        return np.random.default_rng((self.seed, self.epoch, i))
+
+    def _points(self, n_all: int, rng: np.random.Generator) -> torch.Tensor:
+        """``spec.points`` of ``n_all`` points, without replacement while there are enough, shuffled."""
+        n = self.spec.points
+        return torch.from_numpy(
+            rng.permutation(n_all)[:n] if n_all >= n else rng.choice(n_all, n, replace=True)
+        )
+
+    def _slice(self, seq: dict[str, torch.Tensor], sl: slice, pts: torch.Tensor) -> dict[str, torch.Tensor]:
+        """Steps ``sl`` of sequence ``seq`` for points ``pts``: sensor data and targets, no estimates."""
+        out = {
+            "events": seq["events"][sl].float(),
+            "ref_gray": seq["ref_gray"],
+            "queries": seq["trajs_2d"][0][pts],
+            "intrinsics": seq["intrinsics"][sl.start],
+            "trajs_2d": seq["trajs_2d"][sl][:, pts],
+            "trajs_3d_cam": seq["trajs_3d_cam"][sl][:, pts],
+            "visibs": seq["visibs"][sl][:, pts],
+        }
+        if self.stereo:
+            out["events_right"] = seq["events_right"][sl].float()
+            out["baseline"] = seq["baseline"]
+            out["disparity"] = seq["disparity"][sl][:, pts]
+        else:
+            out["depth"] = seq["depth"][sl]
+        return out
+
+    def _augmented(self, item: dict[str, torch.Tensor], rng: np.random.Generator) -> dict[str, torch.Tensor]:
+        """``item``, for mono+depth flipped left-right with probability 1/2 when augmenting."""
+        if self.augment and not self.stereo and self.spec.flip and rng.random() < 0.5:
+            return _flip(item)
+        return item
+
+
+class TrainWindows(_CachedSequences):
     """All windows (stride w/2) of the sequences of ``split`` (optionally a subset of scenes), cached.
 
     ``scenes`` keeps only sequences whose scene is in the set. ``stereo`` reads the right camera. Events
@@ -171,59 +234,29 @@ class TrainWindows(torch.utils.data.Dataset):
         augment: bool = True,
         progress: bool = True,
     ):
-        self.spec, self.stereo, self.seed, self.augment = spec, stereo, seed, augment
-        self.epoch = 0
-        self.sequences = cache_sequences(root, split, stereo, scenes, progress)
+        super().__init__(root, split, spec, stereo, scenes, seed, augment, progress)
         w = spec.window
-        #: (sequence, first step, length, known steps): the windows of the tracker's schedule.
-        self.index: list[tuple[int, int, int, int]] = []
+        # index: (sequence, first step, length, known steps), the windows of the tracker's schedule
         for s, item in enumerate(self.sequences):
             T = item["timestamps"].shape[0]
             if T < w:
                 raise EtsimError(f"sequence {item['id']} has {T} steps, fewer than the window of {w}")
             self.index += [(s, v.lo, v.hi - v.lo, v.known - v.lo) for v in window_schedule(T, w, spec.warmup)]
 
-    def set_epoch(self, epoch: int) -> None:
-        """Draw this epoch's augmentations (call before iterating, in every process)."""
-        self.epoch = epoch
-
-    def __len__(self) -> int:
-        return len(self.index)
-
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         """Window ``i``: sensor data, initial estimates, targets (see the module docstring)."""
         s, start, w, known = self.index[i]
-        seq = self.sequences[s]
-        rng = np.random.default_rng((self.seed, self.epoch, i))
-        spec = self.spec
+        seq, spec, rng = self.sequences[s], self.spec, self._rng(i)
         sl = slice(start, start + w)
-        n_all = seq["trajs_2d"].shape[1]
-        n = spec.points
-        pts = rng.permutation(n_all)[:n] if n_all >= n else rng.choice(n_all, n, replace=True)
-        pts = torch.from_numpy(pts)
-        gt_xy = seq["trajs_2d"][sl][:, pts].numpy().astype(np.float64)
-        out = {
-            "events": seq["events"][sl].float(),
-            "ref_gray": seq["ref_gray"],
-            "queries": seq["trajs_2d"][0][pts],
-            "intrinsics": seq["intrinsics"][start],
-            "trajs_2d": seq["trajs_2d"][sl][:, pts],
-            "trajs_3d_cam": seq["trajs_3d_cam"][sl][:, pts],
-            "visibs": seq["visibs"][sl][:, pts],
-        }
+        pts = self._points(seq["trajs_2d"].shape[1], rng)
+        out = self._slice(seq, sl, pts)
+        gt_xy = out["trajs_2d"].numpy().astype(np.float64)
         out["xy_init"] = torch.from_numpy(self._init(gt_xy, known, spec.init_noise_px, rng)).float()
         if self.stereo:
-            out["events_right"] = seq["events_right"][sl].float()
-            out["baseline"] = seq["baseline"]
-            gt_d = seq["disparity"][sl][:, pts].numpy().astype(np.float64)[..., None]
-            out["disparity"] = seq["disparity"][sl][:, pts]
+            gt_d = out["disparity"].numpy().astype(np.float64)[..., None]
             d0 = self._init(gt_d, known, spec.disparity_noise_px, rng)[..., 0]
             out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
-        else:
-            out["depth"] = seq["depth"][sl]
-        if self.augment and not self.stereo and spec.flip and rng.random() < 0.5:
-            out = _flip(out)
-        return out
+        return self._augmented(out, rng)
 
     def _init(self, gt: np.ndarray, known: int, noise: float, rng: np.random.Generator) -> np.ndarray:
         """Initial estimates (w, n, c) from the truth ``gt`` (w, n, c), as the tracker would start them.
@@ -238,13 +271,13 @@ class TrainWindows(torch.utils.data.Dataset):
         return extrapolate_half(estimates, len(gt))
 
 
-class TrainSequences(torch.utils.data.Dataset):
+class TrainSequences(_CachedSequences):
     """Whole sequences of ``split`` from their first step, cut to at most ``steps`` steps, for unrolling.
 
     An item holds what a :class:`TrainWindows` item holds over all its steps, without initial estimates
     (the unroll makes them, :mod:`etsim.train.unroll`) but with ``disparity_init`` (N,) for stereo: the
     truth at the queries plus ``disparity_noise_px`` of noise, standing in for the tracker's stereo match.
-    The same augmentations, drawn the same way; ``index`` holds (sequence, 0, length) for batching.
+    The same augmentations, drawn the same way; without ``augment`` every point, in order.
     """
 
     def __init__(
@@ -260,55 +293,24 @@ class TrainSequences(torch.utils.data.Dataset):
         augment: bool = True,
         progress: bool = True,
     ):
-        self.spec, self.stereo, self.seed, self.augment = spec, stereo, seed, augment
-        self.epoch = 0
-        self.sequences = cache_sequences(root, split, stereo, scenes, progress)
-        self.index = []
+        super().__init__(root, split, spec, stereo, scenes, seed, augment, progress)
         for s, item in enumerate(self.sequences):
             T = item["timestamps"].shape[0]
             if T < 2:
                 raise EtsimError(f"sequence {item['id']} has {T} steps; unrolling needs at least 2")
             self.index.append((s, 0, T if steps is None else min(T, steps)))
 
-    def set_epoch(self, epoch: int) -> None:
-        """Draw this epoch's augmentations (call before iterating, in every process)."""
-        self.epoch = epoch
-
-    def __len__(self) -> int:
-        return len(self.index)
-
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
         """Sequence ``i``'s first ``length`` steps, a subset of its points, maybe flipped."""
         s, _, T = self.index[i]
-        seq, spec = self.sequences[s], self.spec
-        rng = np.random.default_rng((self.seed, self.epoch, i))
+        seq, rng = self.sequences[s], self._rng(i)
         n_all = seq["trajs_2d"].shape[1]
-        if not self.augment:  # validation: every point, in order
-            pts = torch.arange(n_all)
-        else:
-            n = spec.points
-            pts = rng.permutation(n_all)[:n] if n_all >= n else rng.choice(n_all, n, replace=True)
-            pts = torch.from_numpy(pts)
-        out = {
-            "events": seq["events"][:T].float(),
-            "ref_gray": seq["ref_gray"],
-            "queries": seq["trajs_2d"][0][pts],
-            "intrinsics": seq["intrinsics"][0],
-            "trajs_2d": seq["trajs_2d"][:T][:, pts],
-            "trajs_3d_cam": seq["trajs_3d_cam"][:T][:, pts],
-            "visibs": seq["visibs"][:T][:, pts],
-        }
+        pts = self._points(n_all, rng) if self.augment else torch.arange(n_all)  # validation: all, in order
+        out = self._slice(seq, slice(0, T), pts)
         if self.stereo:
-            out["events_right"] = seq["events_right"][:T].float()
-            out["baseline"] = seq["baseline"]
-            out["disparity"] = seq["disparity"][:T][:, pts]
-            d0 = out["disparity"][0].numpy() + rng.normal(0.0, spec.disparity_noise_px, len(pts))
+            d0 = out["disparity"][0].numpy() + rng.normal(0.0, self.spec.disparity_noise_px, len(pts))
             out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
-        else:
-            out["depth"] = seq["depth"][:T]
-        if self.augment and not self.stereo and spec.flip and rng.random() < 0.5:
-            out = _flip(out)
-        return out
+        return self._augmented(out, rng)
 
 
 class LengthBatches(torch.utils.data.Sampler):
@@ -322,7 +324,7 @@ class LengthBatches(torch.utils.data.Sampler):
 
     def __init__(
         self,
-        windows: TrainWindows | TrainSequences,
+        windows: _CachedSequences,
         batch_size: int,
         seed: int,
         rank: int = 0,
