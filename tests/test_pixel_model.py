@@ -12,6 +12,7 @@ import torch
 from etsim.errors import ConfigError, EtsimError
 from etsim.events.config import EventConfig, load_event_config
 from etsim.events.noise import shot_noise_factor
+from etsim.events import pixel_model
 from etsim.events.pixel_model import EventSimulator, intensity01
 from etsim.events.reference import ReferenceSimulator
 
@@ -220,6 +221,20 @@ def test_bad_configs_fail_clearly(tmp_path):
     bad.write_text("refractory_period_s: 0.00000025\n")
     with pytest.raises(ConfigError, match="whole number of microseconds"):
         load_event_config(bad)
+
+
+def test_torch_walk_matches_numpy_walk(monkeypatch):
+    """The walk in torch, as CUDA runs it, gives the CPU's numpy walk's events (here both on the CPU)."""
+    tex = texture(30, 40)
+    frames = [sliding(tex, 40, 0.6 * k) for k in range(20)]
+    times = np.arange(20) * 1e-3
+    cfg = load_event_config("default")
+    a = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
+    monkeypatch.setattr(pixel_model, "walk_module", lambda device: torch)
+    b = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
+    assert len(a) > 200 and len(a) == len(b)
+    assert np.array_equal(a[["x", "y", "p"]], b[["x", "y", "p"]])
+    assert np.abs(a["t"] - b["t"]).max() <= 1
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")

@@ -98,6 +98,11 @@ class EventSimulator:
         self._ready = torch.full((n,), -1.0, dtype=torch.float32, device=self.device)
         self._leak_dt: tuple[float, torch.Tensor | None] = (math.nan, None)
         self._t_us: float | None = None
+        self._xp = walk_module(self.device)
+
+    def _view(self, a: torch.Tensor) -> Array:
+        """The walk's array of a state tensor: a numpy view of its memory when the walk runs in numpy."""
+        return a.numpy() if self._xp is np else a
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.ascontiguousarray(a), device=self.device)
@@ -177,80 +182,73 @@ class EventSimulator:
             reach_hi, reach_lo = reach_hi.add_(path.bulge), reach_lo.sub_(path.bulge)
         hull = flag(torch.ge, up, on).add_(flag(torch.le, down, off))  # 0 / 1 / 2: > 0 is or
         chord = flag(torch.ge, reach_hi, on).add_(flag(torch.le, reach_lo, off))
-        return nonzero(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)))
+        pixels = nonzero(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)))
+        return torch.from_numpy(pixels) if self._xp is torch and isinstance(pixels, np.ndarray) else pixels
 
     def _fire(
-        self, pixels: torch.Tensor, path: FramePath, d_end: torch.Tensor, dt_us: float
+        self, pixels: Array, path: FramePath, d_end: torch.Tensor, dt_us: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Crossings and dead time of the walking ``pixels``, piece by piece; writes back their state.
 
         Each pixel walks as many linear pieces as its low-pass output needs to be linear within
         ``filter_tolerance``. Sorted by that number, the pixels still walking at piece ``j`` are a
-        prefix, and piece ``j`` of all of them goes through :func:`crossings` at once. The walk is many
-        small steps over few pixels: on the CPU it runs on numpy views of the tensors (a numpy call costs
-        a fraction of a torch one; the arithmetic is the same IEEE float32). Returns the events as
-        (pixel, microseconds from the frame's start as float32, is ON) on the host: those of pixels of
-        one piece first, by pixel, then the others piece by piece (:meth:`_pack` keeps this order among
-        events of one microsecond).
+        prefix, and piece ``j`` of all of them goes through :func:`crossings` at once. All of it is
+        many small steps over few pixels, run by :func:`walk_module` (numpy views of the tensors on the
+        CPU). Returns the events as (pixel, microseconds from the frame's start as float32, is ON) on the
+        host: those of pixels of one piece first, by pixel, then the others piece by piece
+        (:meth:`_pack` keeps this order among events of one microsecond).
         """
+        xp, view = self._xp, self._view
         if not len(pixels):
-            return pixels.cpu().numpy(), np.zeros(0, np.float32), np.zeros(0, bool)
+            return host(pixels), np.zeros(0, np.float32), np.zeros(0, bool)
         if path.frame_taus is None:
-            steps, still = torch.ones(len(pixels), device=self.device), [len(pixels)]
+            steps, still = view(torch.ones(len(pixels), device=self.device)), [len(pixels)]
         else:
-            steps = substep_counts(gather(path.bulge, pixels), gather(self._tolerance, pixels))
+            steps = substep_counts(xp, view(path.bulge)[pixels], view(self._tolerance)[pixels])
             order = descending_order(steps)
-            pixels, steps = gather(pixels, order), gather(steps, order)
-            pieces = torch.arange(int(steps[0]), device=self.device, dtype=steps.dtype)
-            still = torch.searchsorted(-steps, -pieces).tolist()  # [j]: pixels of more than j pieces, first
+            pixels, steps = pixels[order], steps[order]
+            still = [int(n) for n in xp.searchsorted(-steps, -arange_like(xp, int(steps[0]), steps))]
         d, ready, c_on, neg_c_off = (
-            gather(a, pixels) for a in (self._diff, self._ready, self._c_on, self._neg_c_off)
+            view(a)[pixels] for a in (self._diff, self._ready, self._c_on, self._neg_c_off)
         )
         n_many = still[1] if len(still) > 1 else 0
         rises = self._piece_rises(pixels[:n_many], steps[:n_many], still, path) if n_many else [d[:0]]
-        rises[0] = torch.cat([rises[0], gather(d_end, pixels[n_many:]) - d[n_many:]])
+        rises[0] = xp.concatenate([rises[0], view(d_end)[pixels[n_many:]] - d[n_many:]])
         span = dt_us / steps
         rho = self._t_ref / span
-        walk = (d, ready, c_on, neg_c_off, span, rho, pixels, *rises)
-        if self.device.type == "cpu":
-            xp, walk, quiet = np, [a.numpy() for a in walk], np.errstate(divide="ignore", invalid="ignore")
-        else:
-            xp, quiet = torch, contextlib.nullcontext()
-        d_w, ready_w, c_on, neg_c_off, span, rho, pixels_w, *rises = walk
+        quiet = np.errstate(divide="ignore", invalid="ignore") if xp is np else contextlib.nullcontext()
         out = []
         with quiet:
             for j, (n, rise) in enumerate(zip(still, rises, strict=True)):
                 row, t_ev, on = crossings(
-                    xp, d_w[:n], ready_w[:n], rise, c_on[:n], neg_c_off[:n], span[:n], rho[:n], j, self._t_ref
+                    xp, d[:n], ready[:n], rise, c_on[:n], neg_c_off[:n], span[:n], rho[:n], j, self._t_ref
                 )
-                events, cut = (pixels_w[row], t_ev, on), int((row < n_many).sum())
+                events, cut = (pixels[row], t_ev, on), int((row < n_many).sum())
                 out += (
                     [tuple(a[cut:] for a in events), tuple(a[:cut] for a in events)] if j == 0 else [events]
                 )
-        d_end.index_copy_(0, pixels, d)
-        self._ready.index_copy_(0, pixels, ready)
-        join = torch.cat if xp is torch else np.concatenate
-        return tuple(host(join(cols)) for cols in zip(*out, strict=True))
+        view(d_end)[pixels] = d
+        view(self._ready)[pixels] = ready
+        return tuple(host(xp.concatenate(cols)) for cols in zip(*out, strict=True))
 
-    def _piece_rises(
-        self, pixels: torch.Tensor, steps: torch.Tensor, still: list[int], path: FramePath
-    ) -> list[torch.Tensor]:
+    def _piece_rises(self, pixels: Array, steps: Array, still: list[int], path: FramePath) -> list[Array]:
         """Rise of ``d`` over piece ``j`` of the pixels cut into several (sorted by count), for each ``j``.
 
         Most of them have two pieces, with one node inside the frame (``s = 1/2``); the others share a
         node matrix of as many rows as the most pieces. The leak adds evenly.
         """
-        terms = [gather(a, pixels) for a in (path.log0, path.delta, path.u0, path.frame_taus, path.leak)]
+        xp, view = self._xp, self._view
+        terms = [view(a)[pixels] for a in (path.log0, path.delta, path.u0, path.frame_taus, path.leak)]
         n3 = still[2] if len(still) > 2 else 0  # pixels of three pieces or more
-        many = node_rises(steps[:n3], *(a[:n3] for a in terms), len(still))
+        many = node_rises(xp, steps[:n3], *(a[:n3] for a in terms), len(still))
         log0, delta, u0, taus, leak = (a[n3:] for a in terms)
         leak = leak / steps[n3:]
-        half = lowpass_at(0.5, log0, delta, u0, taus)
+        half = lowpass_at(xp, 0.5, log0, delta, u0, taus)
         start = log0 + u0  # lowpass_at at s = 0, to the bit (but the sign of a zero)
-        end = gather(path.lp_end, pixels[n3:])
+        end = view(path.lp_end)[pixels[n3:]]
         return [
-            torch.cat([many[0], (half - start).add_(leak)]),
-            torch.cat([many[1], (end - half).add_(leak)]),
+            xp.concatenate([many[0], half - start + leak]),
+            xp.concatenate([many[1], end - half + leak]),
             *(many[j, :n] for j, n in enumerate(still[2:], 2)),
         ]
 
@@ -391,49 +389,45 @@ def frame_path(
     if frame_taus is None:
         return FramePath(log0, log1, leak, log1)
     delta, u0 = log1 - log0, lp0 - log0
-    lp_end = lowpass_at(1.0, log0, delta, u0, frame_taus)
+    lp_end = lowpass_at(torch, 1.0, log0, delta, u0, frame_taus)
     return FramePath(log0, log1, leak, lp_end, frame_taus, delta, u0, curve_bound(delta, u0, frame_taus))
 
 
 def lowpass_at(
-    s: float | torch.Tensor,
-    log0: torch.Tensor,
-    delta: torch.Tensor,
-    u0: torch.Tensor,
-    frame_taus: torch.Tensor,
-) -> torch.Tensor:
+    xp: ModuleType, s: float | Array, log0: Array, delta: Array, u0: Array, frame_taus: Array
+) -> Array:
     """The low-pass output at fraction ``s`` of a frame whose input ramps linearly from ``log0`` by ``delta``.
 
     The exact solution of ``dlp/dt = (L - lp) / tau`` for ``L(s) = L0 + D s`` with ``E`` = frame length /
     ``tau``: ``lp(s) = L(s) + u0 exp(-E s) + D expm1(-E s) / E``, ``u0 = lp0 - L0``. Stable for any frame
     length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact. At ``s = 1.0``
-    (a float) the products by one, exact, are left out.
+    (a float) the products by one, exact, are left out. ``xp`` is numpy or torch, as for :func:`crossings`.
     """
     if isinstance(s, float) and s == 1.0:
         decay, ramp = -frame_taus, delta
     else:
         decay, ramp = -frame_taus * s, delta * s
-    out = (log0 + ramp).add_(torch.exp(decay).mul_(u0))  # in place from here: the same operations
-    return out.add_(decay.expm1_().mul_(delta).div_(frame_taus))
+    return log0 + ramp + xp.exp(decay) * u0 + xp.expm1(decay) * delta / frame_taus
 
 
 def node_rises(
-    steps: torch.Tensor,
-    log0: torch.Tensor,
-    delta: torch.Tensor,
-    u0: torch.Tensor,
-    frame_taus: torch.Tensor,
-    leak: torch.Tensor,
+    xp: ModuleType,
+    steps: Array,
+    log0: Array,
+    delta: Array,
+    u0: Array,
+    frame_taus: Array,
+    leak: Array,
     n_max: int,
-) -> torch.Tensor:
+) -> Array:
     """Rise of ``d`` over each piece (piece, pixel) of a frame cut into ``steps`` pieces (at most ``n_max``).
 
     The nodes are the exact low-pass output at ``k / steps`` of the frame, with ``k`` capped at ``steps``
     (rows past a pixel's last piece are never read); the leak adds evenly.
     """
-    k = torch.minimum(torch.arange(n_max + 1, device=steps.device, dtype=steps.dtype)[:, None], steps)
-    nodes = lowpass_at(k / steps, log0, delta, u0, frame_taus)
-    return torch.diff(nodes, dim=0) + leak / steps
+    k = xp.minimum(arange_like(xp, n_max + 1, steps)[:, None], steps)
+    nodes = lowpass_at(xp, k / steps, log0, delta, u0, frame_taus)
+    return xp.diff(nodes, 1, 0) + leak / steps
 
 
 def curve_bound(delta: torch.Tensor, u0: torch.Tensor, frame_taus: torch.Tensor) -> torch.Tensor:
@@ -445,14 +439,14 @@ def curve_bound(delta: torch.Tensor, u0: torch.Tensor, frame_taus: torch.Tensor)
     return (delta / frame_taus).add_(u0).abs_().mul_(frame_taus.square()).mul_(0.125)
 
 
-def substep_counts(bulge: torch.Tensor, tolerance: torch.Tensor) -> torch.Tensor:
+def substep_counts(xp: ModuleType, bulge: Array, tolerance: Array) -> Array:
     """Pieces per frame so that the low-pass output strays at most ``tolerance`` from them (float).
 
     A chord over a piece of length ``h`` strays ``h^2`` times the whole frame's bound
     (:func:`curve_bound`), so ``m = ceil(sqrt(bulge / tolerance))``. In steady motion the output lags
     its input by a constant: no bulge, one piece is exact.
     """
-    return torch.clamp(torch.ceil(torch.sqrt(bulge / tolerance)), 1.0, MAX_SUBSTEPS)
+    return xp.clip(xp.ceil(xp.sqrt(bulge / tolerance)), 1.0, MAX_SUBSTEPS)
 
 
 def crossings(
@@ -526,30 +520,38 @@ def flag(compare, a: torch.Tensor, b: torch.Tensor | float) -> torch.Tensor:
     return compare(a, b, out=torch.empty_like(a))
 
 
-def gather(a: torch.Tensor, index: torch.Tensor) -> torch.Tensor:
-    """``a[index]`` for a 1-D ``a`` and integer ``index`` (``index_select``, several times faster)."""
-    return a.index_select(0, index)
+def walk_module(device: torch.device) -> ModuleType:
+    """The array module of the per-pixel walk: numpy on the CPU, torch on other devices.
+
+    On a few thousand values a numpy call costs a fraction of a torch one; the arithmetic is the same
+    IEEE float32.
+    """
+    return np if device.type == "cpu" else torch
+
+
+def arange_like(xp: ModuleType, n: int, like: Array) -> Array:
+    """``0 .. n - 1`` in ``like``'s dtype (and device), in ``xp``."""
+    if xp is np:
+        return np.arange(n, dtype=like.dtype)
+    return torch.arange(n, dtype=like.dtype, device=like.device)
 
 
 def nonzero(mask: Array) -> Array:
-    """Indices of the non-zero entries of a 1-D mask or flag, a numpy array or a tensor like ``mask``.
+    """Indices of the non-zero entries of a 1-D mask or flag, as numpy on the CPU, else a tensor.
 
     numpy's is several times faster than torch's on the CPU.
     """
     if isinstance(mask, np.ndarray):
         return np.flatnonzero(mask)
-    mask = mask.bool()
-    if mask.device.type == "cpu":
-        return torch.from_numpy(np.flatnonzero(mask.numpy()))
-    return torch.nonzero(mask).squeeze(1)
+    mask = mask.bool()  # numpy's nonzero of floats is several times slower than of bools
+    return np.flatnonzero(mask.numpy()) if mask.device.type == "cpu" else torch.nonzero(mask).squeeze(1)
 
 
-def descending_order(steps: torch.Tensor) -> torch.Tensor:
+def descending_order(steps: Array) -> Array:
     """The stable order of piece counts (whole numbers 1 .. :data:`MAX_SUBSTEPS`) from most to fewest.
 
-    On the CPU numpy's radix sort of one byte per count is several times faster than torch's sort.
+    In numpy, a radix sort of one byte per count, several times faster than a comparison sort.
     """
-    if steps.device.type == "cpu":
-        key = (MAX_SUBSTEPS - steps).to(torch.uint8).numpy()
-        return torch.from_numpy(np.argsort(key, kind="stable"))
+    if isinstance(steps, np.ndarray):
+        return np.argsort((MAX_SUBSTEPS - steps).astype(np.uint8), kind="stable")
     return torch.argsort(steps, descending=True, stable=True)
