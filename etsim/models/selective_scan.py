@@ -10,6 +10,7 @@ in fp32 once Σ delta |A| > ~87 (A reaches -32 at init), giving NaN (notes §4, 
 from __future__ import annotations
 
 import functools
+import math
 import os
 from collections.abc import Callable
 from typing import Any
@@ -27,6 +28,8 @@ BACKENDS = ("auto", "ref", "fast", "cuda")
 BACKEND_ENV = "ETSIM_SCAN_BACKEND"
 #: Largest state size mamba_ssm's CUDA kernel supports (csrc/selective_scan/selective_scan.cpp).
 CUDA_MAX_D_STATE = 256
+#: Most bytes of per-step factors and states the pure-torch scan builds at once (see `_scan_states`).
+CHUNK_BYTES = 16 * 2**20
 #: Threshold of torch's and the CUDA kernel's softplus: above it softplus(x) = x.
 _SOFTPLUS_THRESHOLD = 20.0
 
@@ -117,27 +120,33 @@ def _from_time_major(x: Tensor) -> Tensor:
 def _scan_states(
     u_tm: Tensor, dt_tm: Tensor, A: Tensor, B_tm: Tensor, C_tm: Tensor, keep_states: bool
 ) -> tuple[Tensor, Tensor]:
-    """Run the recurrence one step at a time; peak extra memory two (Bt, G, H, N) buffers.
+    """Run the recurrence in chunks of time steps whose factors take at most :data:`CHUNK_BYTES`.
 
-    Returns y (L, Bt, G, H) and, with ``keep_states``, every h_t stacked (L, Bt, G, H, N) (else h_L).
+    The states are held state-major, (Bt, G, N, H): the channel axis H innermost, so the broadcasts
+    of dt over N and of B over H run vectorised (with N innermost they do not, and cost several
+    times more). Per chunk, exp(dt A) and dt u B of all its steps take two bulk operations, then one
+    fused ``h = dt u B + h exp(dt A)`` per step and one product with C for the chunk. Peak extra memory
+    stays within the chunk (one step where a step's state alone is larger).
+    Returns y (L, Bt, G, H) and, with ``keep_states``, every h_t (L, Bt, G, H, N) (else h_L).
     """
     seqlen, batch, groups, heads = u_tm.shape
-    state_shape = (batch, groups, heads, A.shape[-1])
-    hs = u_tm.new_empty((seqlen, *state_shape)) if keep_states else None
+    state_shape = (batch, groups, A.shape[-1], heads)
+    step_bytes = math.prod(state_shape) * u_tm.element_size()
+    chunk = max(1, min(seqlen, CHUNK_BYTES // (3 * step_bytes)))  # dA, dBu and the states of a chunk
+    hs = u_tm.new_empty((seqlen if keep_states else chunk, *state_shape))
     h = u_tm.new_zeros(state_shape)
-    dA = torch.empty_like(h)
     ys = torch.empty_like(u_tm)
     du = dt_tm * u_tm
-    for t in range(seqlen):
-        torch.mul(dt_tm[t].unsqueeze(-1), A, out=dA)
-        dA.exp_()
-        if hs is not None:
-            h = torch.mul(h, dA, out=hs[t])
-        else:
-            h.mul_(dA)
-        h.addcmul_(du[t].unsqueeze(-1), B_tm[t].unsqueeze(-2))
-        ys[t] = torch.matmul(h, C_tm[t].unsqueeze(-1)).squeeze(-1)
-    return ys, (hs if hs is not None else h)
+    A_nh = A.transpose(-1, -2).contiguous()  # (G, N, H)
+    for t0 in range(0, seqlen, chunk):
+        t1 = min(t0 + chunk, seqlen)
+        dA = torch.exp(dt_tm[t0:t1].unsqueeze(-2) * A_nh)
+        dBu = du[t0:t1].unsqueeze(-2) * B_tm[t0:t1].unsqueeze(-1)
+        states = hs[t0:t1] if keep_states else hs[: t1 - t0]
+        for i in range(t1 - t0):
+            h = torch.addcmul(dBu[i], h, dA[i], out=states[i])
+        ys[t0:t1] = torch.matmul(C_tm[t0:t1].unsqueeze(-2), states).squeeze(-2)
+    return ys, (hs.transpose(-1, -2) if keep_states else h.transpose(-1, -2).contiguous())
 
 
 def _gate(y: Tensor, u: Tensor, D: Tensor | None, z: Tensor | None) -> Tensor:
