@@ -110,9 +110,16 @@ def test_resume_needs_a_run(ci_dataset, tmp_path):
         train(_config(tmp_path, ci_dataset), tmp_path / "none", resume=True)
 
 
-def test_ddp_two_gloo_processes(ci_dataset, tmp_path):
-    """`torchrun --nproc_per_node 2 -m etsim.cli.main train` on the CPU: both ranks step, rank 0 writes."""
-    cfg = _config(tmp_path, ci_dataset, epochs=1, checkpoint_every=100)
+@pytest.mark.parametrize(
+    "mode", [{}, {"unroll": True, "unroll_steps": 12, "warmup": True}], ids=["windows", "unrolled"]
+)
+def test_ddp_two_gloo_processes(ci_dataset, tmp_path, mode):
+    """`torchrun --nproc_per_node 2 -m etsim.cli.main train` on the CPU: both ranks step, rank 0 writes.
+
+    Unrolled, every window backpropagates on its own (several all-reduces per step): the ranks must
+    agree on the number of windows, which the batches of one length ensure.
+    """
+    cfg = _config(tmp_path, ci_dataset, epochs=1, checkpoint_every=100, **mode)
     path = tmp_path / "train.yaml"
     path.write_text(yaml.safe_dump(cfg.model_dump(mode="json")))
     out = tmp_path / "ddp"
@@ -121,7 +128,8 @@ def test_ddp_two_gloo_processes(ci_dataset, tmp_path):
     cmd += ["-m", "etsim.cli.main", "train", "--config", str(path), "--out", str(out)]
     proc = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=300)
     assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "2 processes" in proc.stdout + proc.stderr
+    log = proc.stdout + proc.stderr
+    assert "2 processes" in log and ("sequences (unrolled)" in log) == bool(mode)
     rows = list(csv.DictReader((out / "metrics.csv").open()))
     assert len(rows) == 1 and float(rows[0]["train_loss"]) > 0
     load_model(out / "model.pt")
