@@ -10,9 +10,9 @@ import pytest
 import torch
 
 from etsim.errors import ConfigError, EtsimError
+from etsim.events import pixel_model
 from etsim.events.config import EventConfig, load_event_config
 from etsim.events.noise import shot_noise_factor
-from etsim.events import pixel_model
 from etsim.events.pixel_model import EventSimulator, intensity01
 from etsim.events.reference import ReferenceSimulator
 
