@@ -166,8 +166,10 @@ class EventSimulator:
             )
         return x
 
-    def _walkers(self, path: FramePath, d_end: torch.Tensor) -> torch.Tensor:
-        """Indices of the pixels that can cross a threshold this frame or owe a reset (a cheap superset).
+    def _walkers(self, path: FramePath, d_end: torch.Tensor) -> Array:
+        """Indices of the pixels that can cross a threshold this frame or owe a reset, for the walk.
+
+        A cheap superset, in the walk's array module (:func:`walk_module`).
 
         Two bounds on ``d`` must both reach a threshold: the hull bound (the filtered signal stays
         inside the hull of its start value and the input's two ends) and the chord bound (``d``'s two
@@ -182,8 +184,7 @@ class EventSimulator:
             reach_hi, reach_lo = reach_hi.add_(path.bulge), reach_lo.sub_(path.bulge)
         hull = flag(torch.ge, up, on).add_(flag(torch.le, down, off))  # 0 / 1 / 2: > 0 is or
         chord = flag(torch.ge, reach_hi, on).add_(flag(torch.le, reach_lo, off))
-        pixels = nonzero(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)))
-        return torch.from_numpy(pixels) if self._xp is torch and isinstance(pixels, np.ndarray) else pixels
+        return nonzero(self._view(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)).bool()))
 
     def _fire(
         self, pixels: Array, path: FramePath, d_end: torch.Tensor, dt_us: float
@@ -537,14 +538,16 @@ def arange_like(xp: ModuleType, n: int, like: Array) -> Array:
 
 
 def nonzero(mask: Array) -> Array:
-    """Indices of the non-zero entries of a 1-D mask or flag, as numpy on the CPU, else a tensor.
+    """Indices of the non-zero entries of a 1-D mask or flag, a numpy array or a tensor like ``mask``.
 
-    numpy's is several times faster than torch's on the CPU.
+    On the CPU numpy's is several times faster than torch's (and on bools than on floats).
     """
     if isinstance(mask, np.ndarray):
         return np.flatnonzero(mask)
-    mask = mask.bool()  # numpy's nonzero of floats is several times slower than of bools
-    return np.flatnonzero(mask.numpy()) if mask.device.type == "cpu" else torch.nonzero(mask).squeeze(1)
+    mask = mask.bool()
+    if mask.device.type == "cpu":
+        return torch.from_numpy(np.flatnonzero(mask.numpy()))
+    return torch.nonzero(mask).squeeze(1)
 
 
 def descending_order(steps: Array) -> Array:
