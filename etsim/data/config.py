@@ -63,5 +63,5 @@ class DatasetConfig(StrictModel):
 
 
 def load_dataset_config(ref: str | Path) -> DatasetConfig:
-    """A bundled dataset config name (``ci``, ``small``, ``evd``) or the path of a YAML file."""
+    """A bundled dataset config name (``ci``, ``small``, ``medium``, ``evd``) or the path of a YAML file."""
     return load_preset(DatasetConfig, ref, "dataset")

@@ -15,6 +15,8 @@ PRESETS = (
     "small_stereo",
     "small_mono_unrolled",
     "small_stereo_unrolled",
+    "small_mono_medium",
+    "small_stereo_medium",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
