@@ -1,7 +1,8 @@
 """Frames/s and events/s of the torch pixel model against its per-pixel NumPy reference, same frames.
 
 Frames: the bundled ``office`` scene (textured, camera moving at up to ~500 px/s) rendered at 1 kHz
-from t = 1 s and kept in memory, so only the pixel model is timed. The reference
+from t = 1 s and kept in memory, so only the pixel model is timed (after two untimed frames that
+load its compiled walk). The reference
 (:mod:`etsim.events.reference`, the same model pixel by pixel) runs on the first few of the same
 frames; the speed-up is the ratio of frames/s. Noise on: the ``default`` preset (v2e's CLI defaults:
 300 Hz low-pass, 0.5 ms dead time, leak and shot noise); noise off: the same without leak and shot
@@ -72,6 +73,7 @@ def bench(width: int, height: int, n: int, n_ref: int) -> list[dict]:
     grays, times = frames(width, height, n)
     rows = []
     for name, cfg in presets().items():
+        run(EventSimulator(height, width, cfg, seed=0), grays[:3], times[:3])  # loads the compiled walk
         fps, eps, count = run(EventSimulator(height, width, cfg, seed=0), grays, times)
         ref_fps, ref_eps, _ = run(
             ReferenceSimulator(height, width, cfg, seed=0), grays[: n_ref + 1], times[: n_ref + 1]

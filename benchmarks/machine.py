@@ -6,6 +6,7 @@ import os
 import platform
 
 import mujoco
+import numba
 import torch
 
 
@@ -20,6 +21,8 @@ def machine() -> dict:
         "python": platform.python_version(),
         "mujoco": mujoco.__version__,
         "torch": torch.__version__,
+        "numba": numba.__version__,
+        "numba_threads": numba.get_num_threads(),
         "MUJOCO_GL": os.environ.get("MUJOCO_GL"),
         "platform": platform.platform(),
     }

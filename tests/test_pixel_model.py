@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import cv2
+import numba
 import numpy as np
 import pytest
 import torch
@@ -223,18 +224,49 @@ def test_bad_configs_fail_clearly(tmp_path):
         load_event_config(bad)
 
 
-def test_torch_walk_matches_numpy_walk(monkeypatch):
-    """The walk in torch, as CUDA runs it, gives the CPU's numpy walk's events (here both on the CPU)."""
+@pytest.mark.parametrize("preset", ["default", "clean", "noisy"])
+def test_compiled_walk_matches_torch_walk(monkeypatch, preset):
+    """The CPU's compiled walk gives the events of the torch walk that CUDA runs (here both on the CPU)."""
     tex = texture(30, 40)
     frames = [sliding(tex, 40, 0.6 * k) for k in range(20)]
     times = np.arange(20) * 1e-3
-    cfg = load_event_config("default")
+    cfg = load_event_config(preset)
     a = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
-    monkeypatch.setattr(pixel_model, "walk_module", lambda device: torch)
+    monkeypatch.setattr(pixel_model, "compiled_walk", lambda device: False)
     b = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
     assert len(a) > 200 and len(a) == len(b)
     assert np.array_equal(a[["x", "y", "p"]], b[["x", "y", "p"]])
     assert np.abs(a["t"] - b["t"]).max() <= 1
+
+
+def test_a_frame_of_more_events_than_the_kernel_buffer_holds_loses_none():
+    """A log step of 2.0 at threshold 0.2 fires exactly 10 ON events in every pixel, 2 per pixel past
+    the kernel's first buffer (one per pixel of a block), so it retries with a larger one."""
+    h, w = 40, 64
+    sim = EventSimulator(h, w, IDEAL, seed=0)
+    sim.step(np.full((h, w), 0.1, np.float32), 0.0)
+    e = sim.step(np.full((h, w), 0.1 * math.exp(2.0), np.float32), 1e-3)
+    assert len(e) == 10 * h * w and e["p"].all()
+    assert (np.bincount(e["y"].astype(int) * w + e["x"], minlength=h * w) == 10).all()
+    # a linear ramp of log by 2.0 over 1 ms crosses k * 0.2 at k * 100 us
+    assert set(np.unique(e["t"]).tolist()) == set(range(100, 1001, 100))
+
+
+def test_events_do_not_depend_on_the_thread_count():
+    """The kernel's blocks write to their own slices, so 1 or 2 threads give the same bytes."""
+    tex = texture(60, 80)
+    frames = [sliding(tex, 80, 0.6 * k) for k in range(12)]
+    times = np.arange(12) * 1e-3
+    cfg = load_event_config("noisy")
+    before = numba.get_num_threads()
+    try:
+        runs = []
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            runs.append(run(EventSimulator(60, 80, cfg, seed=4), frames, times))
+    finally:
+        numba.set_num_threads(before)
+    assert len(runs[0]) > 500 and runs[0].tobytes() == runs[1].tobytes()
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")

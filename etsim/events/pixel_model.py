@@ -15,33 +15,28 @@ Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
 5. shot noise (Poisson, v2e's intensity dependence and threshold scaling) and hot pixels fire through
    the same refractory logic and reset the reference.
 
-Everything is vectorised over pixels; only the few pixels that can fire in a frame (a cheap bound on
-their signal range) go through the per-event path.
-
-Speed on the CPU, where a torch call costs microseconds and full-frame passes are bound by memory: the
-full-frame work is a short chain of mostly in-place torch operations with float 0 / 1 flags for masks;
-the per-event walk, many small steps over few pixels, runs on numpy views of the same memory (the
-same IEEE float32 arithmetic, at a fraction of the cost per call); on other devices it runs in torch.
+The full-frame work (lin-log, the low-pass solution) is a short chain of mostly in-place torch
+operations. Only the few pixels that can fire in a frame (a cheap bound on their signal range) go
+through the per-event walk: many small steps over few pixels. On the CPU, where a torch call costs
+microseconds, the selection and the walk run as one compiled loop over the pixels
+(:mod:`etsim.events.cpu_kernels`); on other devices they run here, vectorised in torch, with the same
+float32 arithmetic (a test keeps the two in step).
 """
 
 from __future__ import annotations
 
-import contextlib
 import json
 import math
 from dataclasses import dataclass
-from types import ModuleType
 
 import numpy as np
 import torch
 
 from etsim.errors import EtsimError
 from etsim.events.config import EventConfig
+from etsim.events.cpu_kernels import pack_events, walk_events
 from etsim.events.noise import NoiseSampler, draw_pixel_params, shot_noise_factor
 from etsim.events.types import EVENT_DTYPE
-
-#: A numpy array or a torch tensor (the walk runs on either, see :func:`crossings`).
-Array = np.ndarray | torch.Tensor
 
 #: Full scale of v2e's 8-bit intensity axis, on which its lin-log knee and ``inten01`` are defined.
 FULL_SCALE_DN = 255.0
@@ -98,11 +93,7 @@ class EventSimulator:
         self._ready = torch.full((n,), -1.0, dtype=torch.float32, device=self.device)
         self._leak_dt: tuple[float, torch.Tensor | None] = (math.nan, None)
         self._t_us: float | None = None
-        self._xp = walk_module(self.device)
-
-    def _view(self, a: torch.Tensor) -> Array:
-        """The walk's array of a state tensor: a numpy view of its memory when the walk runs in numpy."""
-        return a.numpy() if self._xp is np else a
+        self._compiled = compiled_walk(self.device)
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.ascontiguousarray(a), device=self.device)
@@ -131,15 +122,18 @@ class EventSimulator:
                 dt * 2 * math.pi * self.config.cutoff_hz
             )
         path = frame_path(self._lp, self._log_prev, log1, self._leak_over(dt), frame_taus)
-        d_end = (path.lp_end - self._lp).add_(self._diff).add_(path.leak)  # diff + (lp_end - lp) + leak
-        walkers = self._walkers(path, d_end)
-        index, t_ev, on = self._fire(walkers, path, d_end, dt_us)
-        self._lp, self._log_prev, self._diff = path.lp_end, log1, d_end
+        if self._compiled:
+            index, t_ev, on = self._walk_compiled(path, dt_us)
+        else:
+            d_end = (path.lp_end - self._lp).add_(self._diff).add_(path.leak)  # diff + (lp_end - lp) + leak
+            index, t_ev, on = self._fire(self._walkers(path, d_end), path, d_end, dt_us)
+            self._diff = d_end
+        self._lp, self._log_prev = path.lp_end, log1
         noise = None if self._noise.silent else self._noise_events(x, t0_us, t1_us)
         if noise is not None:
             index, t_ev, on = (np.concatenate([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
         self._ready.sub_(dt_us).clamp_(min=-1.0)  # now relative to t1
-        return self._pack(index, t_ev, on, t0_us)
+        return pack_events(index, t_ev, on, t0_us, self.width)
 
     def _leak_over(self, dt: float) -> torch.Tensor:
         """Each pixel's leak over a frame of ``dt`` seconds, kept while frames come at one rate."""
@@ -166,10 +160,25 @@ class EventSimulator:
             )
         return x
 
-    def _walkers(self, path: FramePath, d_end: torch.Tensor) -> Array:
+    def _walk_compiled(self, path: FramePath, dt_us: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's selection and walk in the compiled CPU kernel; sets ``d`` and the dead time."""
+        arrays = {k: None if a is None else a.numpy() for k, a in vars(path).items()}
+        frozen = {
+            "tolerance": self._tolerance, "c_on": self._c_on, "neg_c_off": self._neg_c_off,
+            "near_on": self._near_on, "near_off": self._near_off,
+        }  # fmt: skip
+        diff, ready, index, t_ev, on = walk_events(
+            self._lp.numpy(), self._diff.numpy(), self._ready.numpy(), arrays,
+            {k: a.numpy() for k, a in frozen.items()},
+            dt_us, self._t_ref, 1.0 + CROSSING_TOLERANCE, MAX_SUBSTEPS,
+        )  # fmt: skip
+        self._diff, self._ready = torch.from_numpy(diff), torch.from_numpy(ready)
+        return index, t_ev, on
+
+    def _walkers(self, path: FramePath, d_end: torch.Tensor) -> torch.Tensor:
         """Indices of the pixels that can cross a threshold this frame or owe a reset, for the walk.
 
-        A cheap superset, in the walk's array module (:func:`walk_module`).
+        A cheap superset.
 
         Two bounds on ``d`` must both reach a threshold: the hull bound (the filtered signal stays
         inside the hull of its start value and the input's two ends) and the chord bound (``d``'s two
@@ -184,72 +193,64 @@ class EventSimulator:
             reach_hi, reach_lo = reach_hi.add_(path.bulge), reach_lo.sub_(path.bulge)
         hull = flag(torch.ge, up, on).add_(flag(torch.le, down, off))  # 0 / 1 / 2: > 0 is or
         chord = flag(torch.ge, reach_hi, on).add_(flag(torch.le, reach_lo, off))
-        return nonzero(self._view(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0)).bool()))
+        return torch.nonzero(hull.mul_(chord).add_(flag(torch.gt, self._ready, 0.0))).squeeze(1)
 
     def _fire(
-        self, pixels: Array, path: FramePath, d_end: torch.Tensor, dt_us: float
+        self, pixels: torch.Tensor, path: FramePath, d_end: torch.Tensor, dt_us: float
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Crossings and dead time of the walking ``pixels``, piece by piece; writes back their state.
 
         Each pixel walks as many linear pieces as its low-pass output needs to be linear within
         ``filter_tolerance``. Sorted by that number, the pixels still walking at piece ``j`` are a
-        prefix, and piece ``j`` of all of them goes through :func:`crossings` at once. All of it is
-        many small steps over few pixels, run by :func:`walk_module` (numpy views of the tensors on the
-        CPU). Returns the events as (pixel, microseconds from the frame's start as float32, is ON) on the
-        host: those of pixels of one piece first, by pixel, then the others piece by piece
-        (:meth:`_pack` keeps this order among events of one microsecond).
+        prefix, and piece ``j`` of all of them goes through :func:`crossings` at once. Returns the
+        events as (pixel, microseconds from the frame's start as float32, is ON) on the host.
         """
-        xp, view = self._xp, self._view
         if not len(pixels):
-            return host(pixels), np.zeros(0, np.float32), np.zeros(0, bool)
+            return pixels.cpu().numpy(), np.zeros(0, np.float32), np.zeros(0, bool)
         if path.frame_taus is None:
-            steps, still = view(torch.ones(len(pixels), device=self.device)), [len(pixels)]
+            steps, still = torch.ones(len(pixels), device=self.device), [len(pixels)]
         else:
-            steps = substep_counts(xp, view(path.bulge)[pixels], view(self._tolerance)[pixels])
-            order = descending_order(steps)
+            steps = substep_counts(path.bulge[pixels], self._tolerance[pixels])
+            order = torch.argsort(steps, descending=True, stable=True)
             pixels, steps = pixels[order], steps[order]
-            still = [int(n) for n in xp.searchsorted(-steps, -arange_like(xp, int(steps[0]), steps))]
+            counts = torch.arange(int(steps[0]), dtype=steps.dtype, device=self.device)
+            still = [int(n) for n in torch.searchsorted(-steps, -counts)]
         d, ready, c_on, neg_c_off = (
-            view(a)[pixels] for a in (self._diff, self._ready, self._c_on, self._neg_c_off)
+            a[pixels] for a in (self._diff, self._ready, self._c_on, self._neg_c_off)
         )
         n_many = still[1] if len(still) > 1 else 0
         rises = self._piece_rises(pixels[:n_many], steps[:n_many], still, path) if n_many else [d[:0]]
-        rises[0] = xp.concatenate([rises[0], view(d_end)[pixels[n_many:]] - d[n_many:]])
+        rises[0] = torch.cat([rises[0], d_end[pixels[n_many:]] - d[n_many:]])
         span = dt_us / steps
         rho = self._t_ref / span
-        quiet = np.errstate(divide="ignore", invalid="ignore") if xp is np else contextlib.nullcontext()
         out = []
-        with quiet:
-            for j, (n, rise) in enumerate(zip(still, rises, strict=True)):
-                row, t_ev, on = crossings(
-                    xp, d[:n], ready[:n], rise, c_on[:n], neg_c_off[:n], span[:n], rho[:n], j, self._t_ref
-                )
-                events, cut = (pixels[row], t_ev, on), int((row < n_many).sum())
-                out += (
-                    [tuple(a[cut:] for a in events), tuple(a[:cut] for a in events)] if j == 0 else [events]
-                )
-        view(d_end)[pixels] = d
-        view(self._ready)[pixels] = ready
-        return tuple(host(xp.concatenate(cols)) for cols in zip(*out, strict=True))
+        for j, (n, rise) in enumerate(zip(still, rises, strict=True)):
+            row, t_ev, on = crossings(
+                d[:n], ready[:n], rise, c_on[:n], neg_c_off[:n], span[:n], rho[:n], j, self._t_ref
+            )
+            out.append((pixels[row], t_ev, on))
+        d_end[pixels] = d
+        self._ready[pixels] = ready
+        return tuple(torch.cat(cols).cpu().numpy() for cols in zip(*out, strict=True))
 
-    def _piece_rises(self, pixels: Array, steps: Array, still: list[int], path: FramePath) -> list[Array]:
+    def _piece_rises(
+        self, pixels: torch.Tensor, steps: torch.Tensor, still: list[int], path: FramePath
+    ) -> list[torch.Tensor]:
         """Rise of ``d`` over piece ``j`` of the pixels cut into several (sorted by count), for each ``j``.
 
         Most of them have two pieces, with one node inside the frame (``s = 1/2``); the others share a
         node matrix of as many rows as the most pieces. The leak adds evenly.
         """
-        xp, view = self._xp, self._view
-        terms = [view(a)[pixels] for a in (path.log0, path.delta, path.u0, path.frame_taus, path.leak)]
+        terms = [a[pixels] for a in (path.log0, path.delta, path.u0, path.frame_taus, path.leak, path.lp_end)]
         n3 = still[2] if len(still) > 2 else 0  # pixels of three pieces or more
-        many = node_rises(xp, steps[:n3], *(a[:n3] for a in terms), len(still))
-        log0, delta, u0, taus, leak = (a[n3:] for a in terms)
+        many = node_rises(steps[:n3], *(a[:n3] for a in terms), len(still))
+        log0, delta, u0, taus, leak, end = (a[n3:] for a in terms)
         leak = leak / steps[n3:]
-        half = lowpass_at(xp, 0.5, log0, delta, u0, taus)
+        half = lowpass_at(0.5, log0, delta, u0, taus)
         start = log0 + u0  # lowpass_at at s = 0, to the bit (but the sign of a zero)
-        end = view(path.lp_end)[pixels[n3:]]
         return [
-            xp.concatenate([many[0], half - start + leak]),
-            xp.concatenate([many[1], end - half + leak]),
+            torch.cat([many[0], half - start + leak]),
+            torch.cat([many[1], end - half + leak]),
             *(many[j, :n] for j, n in enumerate(still[2:], 2)),
         ]
 
@@ -282,19 +283,6 @@ class EventSimulator:
         self._diff[self._tensor(pixel)] = 0.0
         return pixel, t_ev.astype(np.float32), on
 
-    def _pack(self, index: np.ndarray, t_ev: np.ndarray, on: np.ndarray, t0_us: float) -> np.ndarray:
-        """Sort by time (stable: a pixel's events keep their order) into the structured event array.
-
-        ``t_ev`` are microseconds from ``t0_us``; timestamps round to whole microseconds.
-        """
-        t_int = np.floor(t_ev.astype(np.float64) + (t0_us + 0.5)).astype(np.int64)
-        order = stable_time_order(t_int)
-        index = index[order]
-        out = np.empty(len(t_int), dtype=EVENT_DTYPE)
-        out["y"], out["x"] = np.divmod(index.astype(np.int32), self.width)  # int32: twice as fast
-        out["t"], out["p"] = t_int[order], on[order]
-        return out
-
     # ------------------------------------------------------------------------------------------ resume
 
     def state_dict(self) -> dict[str, np.ndarray]:
@@ -318,24 +306,6 @@ class EventSimulator:
         )
         self._t_us = float(state["t_us"])
         self._rng.bit_generator.state = json.loads(bytes(np.asarray(state["rng"], dtype=np.uint8)).decode())
-
-
-def stable_time_order(t: np.ndarray) -> np.ndarray:
-    """The stable argsort of int64 microsecond times, by LSD radix on 16-bit digits (numpy's radix sort).
-
-    One frame's events span a short time, so one or two 16-bit passes replace a comparison sort that
-    costs ten times more.
-    """
-    if len(t) == 0:
-        return np.zeros(0, np.int64)
-    rel = t - t.min()
-    span = int(rel.max())
-    if span >= 1 << 32:
-        return np.argsort(t, kind="stable")
-    order = np.argsort((rel & 0xFFFF).astype(np.uint16), kind="stable")
-    if span >= 1 << 16:
-        order = order[np.argsort((rel[order] >> 16).astype(np.uint16), kind="stable")]
-    return order
 
 
 def fire_in_turn(pixel: np.ndarray, t: np.ndarray, ready: np.ndarray, t_ref: float) -> np.ndarray:
@@ -390,45 +360,51 @@ def frame_path(
     if frame_taus is None:
         return FramePath(log0, log1, leak, log1)
     delta, u0 = log1 - log0, lp0 - log0
-    lp_end = lowpass_at(torch, 1.0, log0, delta, u0, frame_taus)
+    # lowpass_at(s = 1.0) with its operations in the same order, in place
+    ramp = torch.neg(frame_taus)
+    curve = torch.expm1(ramp).mul_(delta).div_(frame_taus)
+    lp_end = torch.add(log0, delta).add_(ramp.exp_().mul_(u0)).add_(curve)
     return FramePath(log0, log1, leak, lp_end, frame_taus, delta, u0, curve_bound(delta, u0, frame_taus))
 
 
 def lowpass_at(
-    xp: ModuleType, s: float | Array, log0: Array, delta: Array, u0: Array, frame_taus: Array
-) -> Array:
+    s: float | torch.Tensor,
+    log0: torch.Tensor,
+    delta: torch.Tensor,
+    u0: torch.Tensor,
+    frame_taus: torch.Tensor,
+) -> torch.Tensor:
     """The low-pass output at fraction ``s`` of a frame whose input ramps linearly from ``log0`` by ``delta``.
 
     The exact solution of ``dlp/dt = (L - lp) / tau`` for ``L(s) = L0 + D s`` with ``E`` = frame length /
     ``tau``: ``lp(s) = L(s) + u0 exp(-E s) + D expm1(-E s) / E``, ``u0 = lp0 - L0``. Stable for any frame
-    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact. At ``s = 1.0``
-    (a float) the products by one, exact, are left out. ``xp`` is numpy or torch, as for :func:`crossings`.
+    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact.
     """
-    if isinstance(s, float) and s == 1.0:
-        decay, ramp = -frame_taus, delta
-    else:
-        decay, ramp = -frame_taus * s, delta * s
-    return log0 + ramp + xp.exp(decay) * u0 + xp.expm1(decay) * delta / frame_taus
+    decay = -frame_taus * s
+    return log0 + delta * s + torch.exp(decay) * u0 + torch.expm1(decay) * delta / frame_taus
 
 
 def node_rises(
-    xp: ModuleType,
-    steps: Array,
-    log0: Array,
-    delta: Array,
-    u0: Array,
-    frame_taus: Array,
-    leak: Array,
+    steps: torch.Tensor,
+    log0: torch.Tensor,
+    delta: torch.Tensor,
+    u0: torch.Tensor,
+    frame_taus: torch.Tensor,
+    leak: torch.Tensor,
+    lp_end: torch.Tensor,
     n_max: int,
-) -> Array:
+) -> torch.Tensor:
     """Rise of ``d`` over each piece (piece, pixel) of a frame cut into ``steps`` pieces (at most ``n_max``).
 
-    The nodes are the exact low-pass output at ``k / steps`` of the frame, with ``k`` capped at ``steps``
-    (rows past a pixel's last piece are never read); the leak adds evenly.
+    The nodes are the exact low-pass output at ``k / steps`` of the frame, the ends exactly its start
+    and ``lp_end``, with ``k`` capped at ``steps`` (rows past a pixel's last piece are never read); the
+    leak adds evenly.
     """
-    k = xp.minimum(arange_like(xp, n_max + 1, steps)[:, None], steps)
-    nodes = lowpass_at(xp, k / steps, log0, delta, u0, frame_taus)
-    return xp.diff(nodes, 1, 0) + leak / steps
+    k = torch.minimum(torch.arange(n_max + 1, dtype=steps.dtype, device=steps.device)[:, None], steps)
+    nodes = lowpass_at(k / steps, log0, delta, u0, frame_taus)
+    nodes[0] = log0 + u0
+    nodes = torch.where(k == steps, lp_end, nodes)
+    return torch.diff(nodes, 1, 0) + leak / steps
 
 
 def curve_bound(delta: torch.Tensor, u0: torch.Tensor, frame_taus: torch.Tensor) -> torch.Tensor:
@@ -440,28 +416,27 @@ def curve_bound(delta: torch.Tensor, u0: torch.Tensor, frame_taus: torch.Tensor)
     return (delta / frame_taus).add_(u0).abs_().mul_(frame_taus.square()).mul_(0.125)
 
 
-def substep_counts(xp: ModuleType, bulge: Array, tolerance: Array) -> Array:
+def substep_counts(bulge: torch.Tensor, tolerance: torch.Tensor) -> torch.Tensor:
     """Pieces per frame so that the low-pass output strays at most ``tolerance`` from them (float).
 
     A chord over a piece of length ``h`` strays ``h^2`` times the whole frame's bound
     (:func:`curve_bound`), so ``m = ceil(sqrt(bulge / tolerance))``. In steady motion the output lags
     its input by a constant: no bulge, one piece is exact.
     """
-    return xp.clip(xp.ceil(xp.sqrt(bulge / tolerance)), 1.0, MAX_SUBSTEPS)
+    return torch.clip(torch.ceil(torch.sqrt(bulge / tolerance)), 1.0, MAX_SUBSTEPS)
 
 
 def crossings(
-    xp: ModuleType,
-    d: Array,
-    ready: Array,
-    rise: Array,
-    c_on: Array,
-    neg_c_off: Array,
-    span: Array,
-    rho: Array,
+    d: torch.Tensor,
+    ready: torch.Tensor,
+    rise: torch.Tensor,
+    c_on: torch.Tensor,
+    neg_c_off: torch.Tensor,
+    span: torch.Tensor,
+    rho: torch.Tensor,
     piece: int,
     t_ref: float,
-) -> tuple[Array, Array, Array]:
+) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
     """Events of pixels whose ``d = signal - reference`` rises linearly by ``rise`` over one piece of time.
 
     Times are microseconds from the frame's start: the piece is the ``piece``-th of length ``span``, the
@@ -469,24 +444,23 @@ def crossings(
     From then on the first crossing of ``+c_on`` (``rise > 0``) or ``-c_off`` (``neg_c_off``) fires;
     each event blinds the pixel for ``t_ref`` (``rho = t_ref / span``) and resets ``d`` to 0 at its end,
     so events follow every ``rho + C / |rise|`` (fractions of the span below). Updates ``d`` and
-    ``ready`` in place and returns (row, time, is ON) per event. ``xp`` is numpy or torch, the module
-    of the arrays: the code is the subset of their API they share.
+    ``ready`` in place and returns (row, time, is ON) per event.
     """
     start = span * piece
     rel = (ready - start) / span  # where the dead time ends, in fractions of the piece
-    tau_s = xp.clip(rel, 0.0, 1.0)
+    tau_s = torch.clip(rel, 0.0, 1.0)
     d_s = d * (rel <= 0)  # a reset inside the piece starts d from 0
     on = rise > 0
     level = c_on * on + neg_c_off * ~on  # the threshold ahead, signed like the rise (where(), exactly)
-    tau1 = tau_s + xp.clip((level - d_s) / rise, 0.0, None)
+    tau1 = tau_s + torch.clip((level - d_s) / rise, 0.0, None)
     period = rho + level / rise
-    rows = nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0))
+    rows = torch.nonzero((rel <= 1.0) & (tau1 <= 1.0 + CROSSING_TOLERANCE) & (rise != 0)).squeeze(1)
     tau1, period, span_r = tau1[rows], period[rows], span[rows]
-    n_rows = xp.floor((1.0 + CROSSING_TOLERANCE - tau1) / period) + 1.0
+    n_rows = torch.floor((1.0 + CROSSING_TOLERANCE - tau1) / period) + 1.0
     first = start[rows] + tau1 * span_r
     every = period * span_r
     ready[rows] = first + (n_rows - 1.0) * every + t_ref
-    n = xp.zeros_like(d)
+    n = torch.zeros_like(d)
     n[rows] = n_rows
     d[:] = (d_s + rise * (1.0 - tau_s) - n * (level + rise * rho)) * (ready <= start + span)
     on = on[rows]
@@ -496,20 +470,11 @@ def crossings(
     return rows[rep], first[rep] + j * every[rep], on[rep]
 
 
-def spread(counts: Array) -> tuple[Array, Array]:
+def spread(counts: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
     """For ``counts`` (whole numbers as floats) of events per row: each event's row and number in it."""
-    if isinstance(counts, np.ndarray):
-        counts = counts.astype(np.int64)
-        rep = np.repeat(np.arange(len(counts)), counts)
-        return rep, (np.arange(len(rep)) - (np.cumsum(counts) - counts)[rep]).astype(np.float32)
     counts = counts.long()
     rep = torch.repeat_interleave(counts)
     return rep, torch.arange(len(rep), device=counts.device) - (torch.cumsum(counts, 0) - counts)[rep]
-
-
-def host(a: Array) -> np.ndarray:
-    """A numpy array of ``a`` (a tensor on any device, or already numpy)."""
-    return a if isinstance(a, np.ndarray) else a.cpu().numpy()
 
 
 def flag(compare, a: torch.Tensor, b: torch.Tensor | float) -> torch.Tensor:
@@ -521,40 +486,6 @@ def flag(compare, a: torch.Tensor, b: torch.Tensor | float) -> torch.Tensor:
     return compare(a, b, out=torch.empty_like(a))
 
 
-def walk_module(device: torch.device) -> ModuleType:
-    """The array module of the per-pixel walk: numpy on the CPU, torch on other devices.
-
-    On a few thousand values a numpy call costs a fraction of a torch one; the arithmetic is the same
-    IEEE float32.
-    """
-    return np if device.type == "cpu" else torch
-
-
-def arange_like(xp: ModuleType, n: int, like: Array) -> Array:
-    """``0 .. n - 1`` in ``like``'s dtype (and device), in ``xp``."""
-    if xp is np:
-        return np.arange(n, dtype=like.dtype)
-    return torch.arange(n, dtype=like.dtype, device=like.device)
-
-
-def nonzero(mask: Array) -> Array:
-    """Indices of the non-zero entries of a 1-D mask or flag, a numpy array or a tensor like ``mask``.
-
-    On the CPU numpy's is several times faster than torch's (and on bools than on floats).
-    """
-    if isinstance(mask, np.ndarray):
-        return np.flatnonzero(mask)
-    mask = mask.bool()
-    if mask.device.type == "cpu":
-        return torch.from_numpy(np.flatnonzero(mask.numpy()))
-    return torch.nonzero(mask).squeeze(1)
-
-
-def descending_order(steps: Array) -> Array:
-    """The stable order of piece counts (whole numbers 1 .. :data:`MAX_SUBSTEPS`) from most to fewest.
-
-    In numpy, a radix sort of one byte per count, several times faster than a comparison sort.
-    """
-    if isinstance(steps, np.ndarray):
-        return np.argsort((MAX_SUBSTEPS - steps).astype(np.uint8), kind="stable")
-    return torch.argsort(steps, descending=True, stable=True)
+def compiled_walk(device: torch.device) -> bool:
+    """Whether the frame's walk runs in the compiled kernel (:mod:`etsim.events.cpu_kernels`): on the CPU."""
+    return device.type == "cpu"
