@@ -94,6 +94,11 @@ class EventSimulator:
         self._leak_dt: tuple[float, torch.Tensor | None] = (math.nan, None)
         self._t_us: float | None = None
         self._compiled = compiled_walk(self.device)
+        frozen = {  # the per-pixel constants the compiled walk reads, as numpy views
+            "tolerance": self._tolerance, "c_on": self._c_on, "neg_c_off": self._neg_c_off,
+            "near_on": self._near_on, "near_off": self._near_off,
+        }  # fmt: skip
+        self._frozen = {k: a.numpy() for k, a in frozen.items()} if self._compiled else None
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.ascontiguousarray(a), device=self.device)
@@ -163,13 +168,8 @@ class EventSimulator:
     def _walk_compiled(self, path: FramePath, dt_us: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The frame's selection and walk in the compiled CPU kernel; sets ``d`` and the dead time."""
         arrays = {k: None if a is None else a.numpy() for k, a in vars(path).items()}
-        frozen = {
-            "tolerance": self._tolerance, "c_on": self._c_on, "neg_c_off": self._neg_c_off,
-            "near_on": self._near_on, "near_off": self._near_off,
-        }  # fmt: skip
         diff, ready, index, t_ev, on = walk_events(
-            self._lp.numpy(), self._diff.numpy(), self._ready.numpy(), arrays,
-            {k: a.numpy() for k, a in frozen.items()},
+            self._lp.numpy(), self._diff.numpy(), self._ready.numpy(), arrays, self._frozen,
             dt_us, self._t_ref, 1.0 + CROSSING_TOLERANCE, MAX_SUBSTEPS,
         )  # fmt: skip
         self._diff, self._ready = torch.from_numpy(diff), torch.from_numpy(ready)
