@@ -17,6 +17,7 @@ PRESETS = (
     "small_stereo_unrolled",
     "small_mono_medium",
     "small_stereo_medium",
+    "small_mono_medium_long",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",

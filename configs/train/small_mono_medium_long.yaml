@@ -1,0 +1,18 @@
+# Stage 4 of the shipped small mono model (checkpoints/small_mono): the stage-3 weights
+# (checkpoints/small_mono_stage3, from configs/train/small_mono_medium.yaml) trained 30 epochs more on the
+# same 64 scenes of the `medium` dataset, unrolled with the warm-up windows. Stage 3's 12 epochs (564
+# steps) ended with the training loss at the validation loss (8.6 vs 8.4) and the validation error still
+# falling: longer, not yet more scenes. Validation: medium's last 3 scenes, tracked whole.
+model: small_mono
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono_stage3/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+epochs: 30
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5
