@@ -1,4 +1,4 @@
-"""Frames/s and events/s of the torch pixel model against its per-pixel NumPy reference, same frames.
+"""Frames/s and events/s of the pixel model against its per-pixel NumPy reference, on the same frames.
 
 Frames: the bundled ``office`` scene (textured, camera moving at up to ~500 px/s) rendered at 1 kHz
 from t = 1 s and kept in memory, so only the pixel model is timed (after two untimed frames that
@@ -85,8 +85,8 @@ def bench(width: int, height: int, n: int, n_ref: int) -> list[dict]:
                 "preset": name,
                 "frames": n - 1,
                 "events_per_frame": round(count / (n - 1)),
-                "torch_fps": round(fps, 1),
-                "torch_Mev_s": round(eps / 1e6, 2),
+                "fps": round(fps, 1),
+                "Mev_s": round(eps / 1e6, 2),
                 "reference_frames": n_ref,
                 "reference_fps": round(ref_fps, 3),
                 "reference_Mev_s": round(ref_eps / 1e6, 4),
@@ -111,10 +111,10 @@ def main() -> None:
     for r in rows:
         print(
             f"{r['width']:>4} x {r['height']:<3} | {r['preset']:<20} | {r['events_per_frame']:>8} | "
-            f"{r['torch_fps']:>8} | {r['torch_Mev_s']:>6} | {r['reference_fps']:>13} | {r['speedup']:>6}x"
+            f"{r['fps']:>8} | {r['Mev_s']:>6} | {r['reference_fps']:>13} | {r['speedup']:>6}x"
         )
     main_row = rows[0]
-    met = main_row["torch_fps"] >= 300 and main_row["torch_Mev_s"] >= 5
+    met = main_row["fps"] >= 300 and main_row["Mev_s"] >= 5
     print(
         "\ntarget >= 300 frames/s and >= 5 M events/s at 346 x 260, default preset:",
         "met" if met else "NOT met",

@@ -240,8 +240,8 @@ def test_compiled_walk_matches_torch_walk(monkeypatch, preset):
 
 
 def test_a_frame_of_more_events_than_the_kernel_buffer_holds_loses_none():
-    """A log step of 2.0 at threshold 0.2 fires exactly 10 ON events in every pixel, 2 per pixel past
-    the kernel's first buffer (one per pixel of a block), so it retries with a larger one."""
+    """A log step of 2.0 at threshold 0.2 fires exactly 10 ON events in every pixel: ten times what the
+    kernel's first buffer holds (one event per pixel of a block), so it must retry with larger ones."""
     h, w = 40, 64
     sim = EventSimulator(h, w, IDEAL, seed=0)
     sim.step(np.full((h, w), 0.1, np.float32), 0.0)
