@@ -17,6 +17,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import h5py
+import numba
 import numpy as np
 import torch
 from tqdm import tqdm
@@ -335,8 +336,9 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
 
 
 def _star(a: tuple) -> dict:
-    """A pool worker's task: one torch thread, since the pool already uses every core."""
+    """A pool or Ray worker's task: one torch and one numba thread, since the workers use every core."""
     torch.set_num_threads(1)
+    numba.set_num_threads(1)
     return generate_one(*a)
 
 
@@ -347,8 +349,8 @@ def _run_on_ray(args: list[tuple], address: str) -> Iterable[dict]:
     except ImportError as err:
         raise EtsimError("--ray needs the ray package: pip install 'etsim[ray]'") from err
     ray.init(address=None if address == "local" else address, ignore_reinit_error=True, log_to_driver=False)
-    task: Callable = ray.remote(generate_one)
-    pending = [task.remote(*a) for a in args]
+    task: Callable = ray.remote(_star)
+    pending = [task.remote(a) for a in args]
     while pending:
         ready, pending = ray.wait(pending, num_returns=1)
         yield ray.get(ready[0])
