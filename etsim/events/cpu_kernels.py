@@ -3,8 +3,9 @@
 The walk is the same arithmetic as the torch walk of :mod:`etsim.events.pixel_model` (IEEE float32,
 the same order of operations, so CUDA's torch walk and this kernel agree to the last bits of ``exp``),
 written pixel by pixel: on the CPU the walk is thousands of tiny steps over few pixels, where a loop
-compiled once beats a chain of array calls several times over. Pixels are cut into fixed blocks that
-write to their own part of the output, so the events are the same whatever the thread count.
+compiled once takes the selection and the walk from about 2.1 to 0.9 ms per default 346 x 260 frame
+(README). Pixels are cut into fixed blocks that write to their own part of the output, so the events
+are the same whatever the thread count.
 """
 
 from __future__ import annotations
