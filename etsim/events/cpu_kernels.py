@@ -4,8 +4,8 @@ The walk is the same arithmetic as the torch walk of :mod:`etsim.events.pixel_mo
 the same order of operations, so CUDA's torch walk and this kernel agree to the last bits of ``exp``),
 written pixel by pixel: on the CPU the walk is thousands of tiny steps over few pixels, where a loop
 compiled once takes the selection and the walk from about 2.1 to 0.9 ms per default 346 x 260 frame
-(README). Pixels are cut into fixed blocks that write to their own part of the output, so the events
-are the same whatever the thread count.
+(profiled on the events benchmark's frames). Pixels are cut into fixed blocks that write to their
+own part of the output, so the events are the same whatever the thread count.
 """
 
 from __future__ import annotations
