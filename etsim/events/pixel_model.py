@@ -360,10 +360,7 @@ def frame_path(
     if frame_taus is None:
         return FramePath(log0, log1, leak, log1)
     delta, u0 = log1 - log0, lp0 - log0
-    # lowpass_at(s = 1.0) with its operations in the same order, in place
-    ramp = torch.neg(frame_taus)
-    curve = torch.expm1(ramp).mul_(delta).div_(frame_taus)
-    lp_end = torch.add(log0, delta).add_(ramp.exp_().mul_(u0)).add_(curve)
+    lp_end = lowpass_at(1.0, log0, delta, u0, frame_taus)
     return FramePath(log0, log1, leak, lp_end, frame_taus, delta, u0, curve_bound(delta, u0, frame_taus))
 
 
@@ -378,10 +375,12 @@ def lowpass_at(
 
     The exact solution of ``dlp/dt = (L - lp) / tau`` for ``L(s) = L0 + D s`` with ``E`` = frame length /
     ``tau``: ``lp(s) = L(s) + u0 exp(-E s) + D expm1(-E s) / E``, ``u0 = lp0 - L0``. Stable for any frame
-    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact.
+    length (v2e's forward Euler is not above ``E = 1``); expm1 keeps small ``E`` exact. In place after
+    the first products, with the operations in that order (``E (-s)`` is ``(-E) s`` to the bit).
     """
-    decay = -frame_taus * s
-    return log0 + delta * s + torch.exp(decay) * u0 + torch.expm1(decay) * delta / frame_taus
+    decay = torch.mul(frame_taus, -s)
+    curve = torch.expm1(decay).mul_(delta).div_(frame_taus)
+    return torch.mul(delta, s).add_(log0).add_(decay.exp_().mul_(u0)).add_(curve)
 
 
 def node_rises(
