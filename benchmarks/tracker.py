@@ -41,6 +41,7 @@ import statistics
 import time
 from collections.abc import Callable
 
+import numba
 import torch
 import torch.nn.functional as F
 from machine import machine
@@ -425,13 +426,14 @@ def main() -> None:
     parser.add_argument(
         "--threads",
         type=int,
-        help="torch CPU threads (default: torch's choice; --quick: 1, so a smoke run "
+        help="torch and numba CPU threads (default: their choice; --quick: 1, so a smoke run "
         "does not stall on a busy machine)",
     )
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     args = parser.parse_args()
     if args.threads or args.quick:
         torch.set_num_threads(args.threads or 1)
+        numba.set_num_threads(min(args.threads or 1, numba.config.NUMBA_NUM_THREADS))
     args.warmup = args.warmup if args.warmup is not None else (1 if args.quick else 2)
     args.repeats = args.repeats or (3 if args.quick else 10)
     args.train_steps = args.train_steps or (2 if args.quick else 5)
@@ -470,7 +472,9 @@ def main() -> None:
     record = {
         "benchmark": "tracker",
         "device": str(device),
-        "scan_backend": scan_backend(torch.zeros(1, 1, 1, device=device), torch.zeros(1, 1, device=device)),
+        "scan_backend": scan_backend(  # what the latency runs take: inference, no gradient
+            torch.zeros(1, 1, 1, device=device), torch.zeros(1, 1, device=device), needs_grad=False
+        ),
         "warnings": warnings,
         "quick": args.quick,
         "machine": info,

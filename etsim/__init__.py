@@ -1,10 +1,15 @@
 """etsim: a simulation-in-the-loop testbed for event-camera 3D feature tracking and visual odometry.
 
 Importing it registers the Gymnasium environments ``etsim/EventVO-v0`` (mono+depth) and
-``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made.
+``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made. It also keeps
+freed memory in glibc's heap for reuse (:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
 """
 
 import gymnasium
+
+from etsim.allocator import tune_malloc
+
+tune_malloc()
 
 __version__ = "0.1.0"
 

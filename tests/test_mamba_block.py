@@ -69,6 +69,25 @@ def test_step_equals_forward(cls):
     torch.testing.assert_close(torch.stack(steps, 1), whole, atol=1e-10, rtol=0)
 
 
+def test_compiled_forward_equals_token_by_token_steps():
+    """Inference (no gradients) takes the compiled CPU scan; it still equals the recurrence step by step."""
+    block = small_block(ResidualMamba, backend="auto")
+    h = torch.randn(3, 9, 16, dtype=torch.float64)
+    with torch.no_grad():
+        whole, state, steps = block(h), block.allocate_state(3), []
+        for t in range(h.shape[1]):
+            y_t, state = block.step(h[:, t], state)
+            steps.append(y_t)
+    torch.testing.assert_close(torch.stack(steps, 1), whole, atol=1e-10, rtol=0)
+
+
+def test_causal_conv_equals_the_depthwise_conv1d():
+    block = small_block()
+    x = torch.randn(2, 7, block.d_inner, dtype=torch.float64)
+    expected = block.conv1d(x.transpose(1, 2))[..., :7].transpose(1, 2)
+    torch.testing.assert_close(block.causal_conv(x), expected, atol=1e-12, rtol=0)
+
+
 def test_output_is_causal():
     block = small_block()
     x = torch.randn(1, 7, 16, dtype=torch.float64, requires_grad=True)

@@ -7,6 +7,7 @@ import itertools
 import pytest
 import torch
 
+import etsim.data.patches as patches_module
 from etsim.errors import ConfigError, EtsimError
 from etsim.models.config import ModelConfig, load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
@@ -164,6 +165,35 @@ def test_one_step_lowers_the_loss(mode, backbone):
     opt.step()
     loss1, _ = track_loss(model(inp), tgt)
     assert float(loss1.detach()) < float(loss0.detach())
+
+
+@pytest.mark.parametrize("mode", ["mono_depth", "stereo"])
+def test_inference_fast_paths_equal_the_training_paths(mode, monkeypatch):
+    """Eval without gradients (compiled patch sampler and scan, BatchNorm folded) gives training-path values.
+
+    The reference is the same eval model forced onto grid_sample, the pure-torch scan (grouped
+    bidirectional calls) and its unfolded Conv-BatchNorm-ReLU stages.
+    """
+    torch.manual_seed(0)
+    cfg = ModelConfig(mode=mode, **TINY).model_copy(update={"iterations": 2})
+    model = ETraMamba(cfg).double()
+    with torch.no_grad():  # non-trivial BatchNorm statistics, so folding them is tested
+        for bn in (m for m in model.modules() if isinstance(m, torch.nn.BatchNorm2d)):
+            bn.running_mean.uniform_(-0.2, 0.2)
+            bn.running_var.uniform_(0.5, 1.5)
+    model.eval()
+    inp, _ = _window(cfg)
+    inp = WindowInputs(**{k: v.double() if torch.is_tensor(v) else v for k, v in vars(inp).items()})
+    with torch.inference_mode():
+        fast = model(inp)
+    monkeypatch.setattr(patches_module, "compiled_sampling", lambda *args: False)
+    monkeypatch.setenv("ETSIM_SCAN_BACKEND", "fast")
+    for cnn in (model.patch_cnn, model.ref_cnn):  # the unfolded Conv-BN-ReLU stages
+        monkeypatch.setattr(cnn, "_folded", cnn.net)
+    slow = model(inp)
+    for a, b in zip(fast, slow, strict=True):
+        for key in ("xy", "depth", "confidence"):
+            torch.testing.assert_close(getattr(a, key), getattr(b, key).detach(), atol=1e-9, rtol=0)
 
 
 def test_overfits_two_windows():

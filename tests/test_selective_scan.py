@@ -1,4 +1,4 @@
-"""The fast selective scan against mamba_ssm's reference: values, last state, gradients, memory, dispatch."""
+"""The fast and compiled selective scans against mamba_ssm's reference: values, state, gradients, dispatch."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ import itertools
 import re
 from pathlib import Path
 
+import numba
 import pytest
 import torch
 
@@ -233,3 +234,81 @@ def test_fast_matches_mamba_ssm_kernel():
     torch.testing.assert_close(fast[0], kernel[0], rtol=6e-4, atol=2e-3)
     for a, b in zip(fast[1:], kernel[1:], strict=True):  # atomicAdd in the kernel: never bitwise
         torch.testing.assert_close(a, b, rtol=1e-3, atol=2e-3)
+
+
+# the compiled CPU scan (inference) ------------------------------------------------------------------
+
+
+def run_compiled(args, kw, opts):
+    """The compiled scan's outputs (out, and the last state when asked) without gradients."""
+    with torch.no_grad():
+        res = selective_scan(
+            *args, **kw, delta_softplus=opts["softplus"], return_last_state=opts["last"], backend="compiled"
+        )
+    return list(res) if opts["last"] else [res]
+
+
+@pytest.mark.parametrize("bt", [1, 3])
+@pytest.mark.parametrize("length", [1, 2, 5, 17])
+def test_compiled_matches_ref_float64_all_options(bt, length):
+    for opts in ALL_OPTIONS:
+        args, kw = make_inputs(bt, 8, 4, length, opts)
+        with torch.no_grad():
+            ref = selective_scan(
+                *args, **kw, delta_softplus=opts["softplus"], return_last_state=opts["last"], backend="ref"
+            )
+        ref = list(ref) if opts["last"] else [ref]
+        for i, (a, b) in enumerate(zip(run_compiled(args, kw, opts), ref, strict=True)):
+            assert a.dtype == b.dtype and a.shape == b.shape, (opts, i)
+            torch.testing.assert_close(a, b, atol=1e-10, rtol=0, msg=lambda m, o=opts, k=i: f"{o} {k}: {m}")
+
+
+def test_compiled_float32_matches_float64_ref_and_does_not_depend_on_threads():
+    opts = dict.fromkeys(OPTION_NAMES, True)
+    args64, kw64 = make_inputs(3, 16, 4, 12, opts)
+    args32, kw32 = make_inputs(3, 16, 4, 12, opts, dtype=torch.float32)
+    with torch.no_grad():
+        ref = selective_scan(*args64, **kw64, delta_softplus=True, return_last_state=True, backend="ref")
+    before = numba.get_num_threads()
+    try:
+        outs = []
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            outs.append(run_compiled(args32, kw32, opts))
+    finally:
+        numba.set_num_threads(before)
+    assert outs[0][0].dtype == torch.float32 and outs[0][1].dtype == torch.float32
+    for a, b in zip(outs[0], ref, strict=True):
+        torch.testing.assert_close(a.double(), b, atol=1e-5, rtol=1e-5)
+    assert all(torch.equal(a, b) for a, b in zip(*outs, strict=True))
+
+
+def test_compiled_large_delta_and_strong_decay_stay_finite():
+    bt, di, n, length = 2, 4, 32, 12
+    u, delta = torch.randn(bt, di, length), 30 + torch.randn(bt, di, length)
+    A = -torch.arange(1.0, n + 1).repeat(di, 1)
+    B, C = torch.randn(bt, n, length), torch.randn(bt, n, length)
+    with torch.no_grad():
+        out, last = selective_scan(u, delta, A, B, C, delta_softplus=True, return_last_state=True)
+    assert torch.isfinite(out).all() and torch.isfinite(last).all()
+
+
+def test_compiled_runs_for_cpu_inference_only(monkeypatch):
+    monkeypatch.delenv(ss.BACKEND_ENV, raising=False)
+    u, A = torch.zeros(1, 2, 3), torch.zeros(2, 4)
+    assert scan_backend(u, A, needs_grad=False) == "compiled"
+    assert scan_backend(u, A, needs_grad=True) == "fast"
+    with pytest.raises(EtsimError, match="'compiled' runs CPU inference only"):
+        scan_backend(u, A, "compiled", needs_grad=True)
+    calls = []
+    real = ss._compiled_scan
+    monkeypatch.setattr(ss, "_compiled_scan", lambda *a: calls.append(1) or real(*a))
+    opts = dict.fromkeys(OPTION_NAMES, True)
+    args, kw = make_inputs(2, 4, 3, 5, opts)  # inputs that require grad
+    selective_scan(*args, **kw, delta_softplus=True)
+    assert calls == []  # autograd on: the pure-torch scan
+    with torch.no_grad():
+        selective_scan(*args, **kw, delta_softplus=True)
+    with torch.inference_mode():
+        selective_scan(*args, **kw, delta_softplus=True)
+    assert calls == [1, 1]

@@ -6,10 +6,12 @@ import hashlib
 import json
 import pickle
 
+import numba
 import numpy as np
 import pytest
 import torch
 
+import etsim.data.patches as patches_module
 from etsim.data.patches import extract_patches
 from etsim.data.scene_file import SequenceData, write_scene_file
 from etsim.data.torch_dataset import EvdDataset, collate
@@ -320,6 +322,14 @@ def test_bad_arguments_and_mono_as_stereo(dataset_dir):
 # extract_patches ----------------------------------------------------------------------------------------
 
 
+@pytest.fixture(params=["compiled", "grid_sample"])
+def sampler(request, monkeypatch):
+    """Run a patch test through the compiled sampler (the CPU default without gradients) and grid_sample."""
+    if request.param == "grid_sample":
+        monkeypatch.setattr(patches_module, "compiled_sampling", lambda *args: False)
+    return request.param
+
+
 def _ramp(B=2, C=2, h=20, w=24, dtype=torch.float64):
     coef = torch.tensor(
         [[[0.5, -1.25, 3.0], [2.0, 0.75, -1.0]], [[-0.3, 0.2, 0.1], [1.5, 1.5, 0.0]]], dtype=dtype
@@ -330,7 +340,7 @@ def _ramp(B=2, C=2, h=20, w=24, dtype=torch.float64):
 
 
 @pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
-def test_patches_of_a_plane_are_exact(dtype):
+def test_patches_of_a_plane_are_exact(dtype, sampler):
     images, coef = _ramp(dtype=dtype)
     centers = torch.tensor([[[7.3, 9.6], [12.25, 5.5]], [[3.0, 4.75], [20.1, 16.9]]], dtype=dtype)
     size = 5
@@ -347,7 +357,7 @@ def test_patches_of_a_plane_are_exact(dtype):
                 torch.testing.assert_close(patches[b, n, c].double(), expected, atol=tol, rtol=0)
 
 
-def test_patch_at_integer_center_is_raw_pixels_and_default_size():
+def test_patch_at_integer_center_is_raw_pixels_and_default_size(sampler):
     images = torch.rand(1, 3, 40, 50, dtype=torch.float64)
     patches = extract_patches(images, torch.tensor([[[10.0, 8.0], [25.0, 20.0]]], dtype=torch.float64), 5)
     torch.testing.assert_close(patches[0, 0], images[0, :, 6:11, 8:13], atol=1e-12, rtol=0)
@@ -356,7 +366,7 @@ def test_patch_at_integer_center_is_raw_pixels_and_default_size():
     torch.testing.assert_close(full[0, 0], images[0, :, 5:36, 10:41], atol=1e-12, rtol=0)
 
 
-def test_patch_outside_the_image_reads_zero():
+def test_patch_outside_the_image_reads_zero(sampler):
     images = torch.ones(1, 1, 10, 10, dtype=torch.float64)
     p = extract_patches(images, torch.tensor([[[0.0, 0.0], [-0.5, 4.0]]], dtype=torch.float64), 5)[0, :, 0]
     expected = torch.zeros(5, 5, dtype=torch.float64)
@@ -378,6 +388,51 @@ def test_patch_gradients_flow_to_centers_and_images():
     im = torch.rand(1, 1, 6, 7, dtype=torch.float64, requires_grad=True)
     c = torch.tensor([[[2.3, 3.6]]], dtype=torch.float64, requires_grad=True)
     assert torch.autograd.gradcheck(lambda im, c: extract_patches(im, c, 3), (im, c))
+
+
+@pytest.mark.parametrize("dtype", [torch.float32, torch.float64])
+def test_compiled_sampler_matches_grid_sample(dtype, monkeypatch):
+    g = torch.Generator().manual_seed(0)
+    images = torch.rand(3, 4, 30, 37, generator=g, dtype=torch.float64).to(dtype)
+    # inside, straddling every edge, wholly outside, on exact pixel centres
+    centers = torch.rand(3, 40, 2, generator=g, dtype=torch.float64) * torch.tensor([60.0, 50.0]) - 10
+    centers[:, :4] = torch.tensor([[0.0, 0.0], [36.0, 29.0], [18.0, 14.0], [-40.0, 5.5]], dtype=torch.float64)
+    centers = centers.to(dtype)
+    for size in (1, 5, 31):
+        assert patches_module.compiled_sampling([images], centers)
+        compiled = extract_patches(images, centers, size)
+        assert compiled.is_contiguous()
+        with monkeypatch.context() as m:
+            m.setattr(patches_module, "compiled_sampling", lambda *args: False)
+            grid = extract_patches(images, centers, size)
+        tol = 1e-12 if dtype == torch.float64 else 1e-5
+        torch.testing.assert_close(compiled, grid, atol=tol, rtol=0)
+
+
+def test_stacked_images_sample_as_their_concatenation(sampler):
+    g = torch.Generator().manual_seed(1)
+    events, depth = torch.rand(2, 3, 20, 24, generator=g), torch.rand(2, 1, 20, 24, generator=g)
+    centers = torch.rand(2, 6, 2, generator=g) * 24 - 2
+    stacked = extract_patches([events, depth], centers, 7)
+    assert stacked.shape == (2, 6, 4, 7, 7)
+    torch.testing.assert_close(stacked, extract_patches(torch.cat([events, depth], 1), centers, 7))
+    with pytest.raises(EtsimError, match="images to stack must share B, H, W, dtype and device"):
+        extract_patches([events, depth.double()], centers, 7)
+    with pytest.raises(EtsimError, match="empty sequence"):
+        extract_patches([], centers, 7)
+
+
+def test_compiled_sampler_does_not_depend_on_threads():
+    g = torch.Generator().manual_seed(2)
+    images, centers = torch.rand(4, 10, 50, 60, generator=g), torch.rand(4, 30, 2, generator=g) * 60
+    before, outs = numba.get_num_threads(), []
+    try:
+        for threads in (1, min(2, numba.config.NUMBA_NUM_THREADS)):
+            numba.set_num_threads(threads)
+            outs.append(extract_patches(images, centers, 31))
+    finally:
+        numba.set_num_threads(before)
+    assert torch.equal(*outs)
 
 
 @pytest.mark.parametrize(

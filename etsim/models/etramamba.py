@@ -157,15 +157,14 @@ class ETraMamba(nn.Module):
         """
         B, T = xy.shape[:2]
         size = self.cfg.patch_size
-        patches = extract_patches(images, xy.flatten(0, 1), size).unflatten(0, (B, T))
+        sources = [images] if depth_maps is None else [images, depth_maps]  # the CNN's input channels
+        patches = extract_patches(sources, xy.flatten(0, 1), size).unflatten(0, (B, T))
+        events = patches[:, :, :, : images.shape[1]]
         dims = (-3, -2, -1)
-        first = patches[:, :1].square().mean(dim=dims)  # step 0 against itself
-        rho = torch.cat([first, (patches[:, 1:] * patches[:, :-1]).mean(dim=dims)], dim=1)[..., None]
+        first = events[:, :1].square().mean(dim=dims)  # step 0 against itself
+        rho = torch.cat([first, (events[:, 1:] * events[:, :-1]).mean(dim=dims)], dim=1)[..., None]
         if self.cfg.shift_radius:
-            rho = torch.cat([rho, shift_correlation(patches, self.cfg.shift_radius, self.cfg.shift_pool)], -1)
-        if depth_maps is not None:
-            depth_patches = extract_patches(depth_maps, xy.flatten(0, 1), size).unflatten(0, (B, T))
-            patches = torch.cat([patches, depth_patches], dim=3)
+            rho = torch.cat([rho, shift_correlation(events, self.cfg.shift_radius, self.cfg.shift_pool)], -1)
         local = self.patch_cnn(patches)
         local_right = None
         if right is not None:

@@ -14,7 +14,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from etsim.errors import EtsimError
-from etsim.models.selective_scan import selective_scan
+from etsim.models.selective_scan import carries_grad, scan_backend, selective_scan
 
 #: mamba_simple's dt initialisation: dt = exp(U(log DT_MIN, log DT_MAX)) clamped below at DT_INIT_FLOOR.
 DT_MIN, DT_MAX, DT_INIT_FLOOR = 1e-3, 1e-1, 1e-4
@@ -98,14 +98,30 @@ class Mamba(nn.Module):
         """
         if h.dim() != 3 or h.shape[-1] != self.d_model:
             raise EtsimError(f"Mamba input must be (B, L, d_model={self.d_model}), got {tuple(h.shape)}")
-        seqlen = h.shape[1]
-        x, z = self.in_proj(h).transpose(1, 2).chunk(2, dim=1)  # (B, Di, L) each
-        x = F.silu(self.conv1d(x)[..., :seqlen])
-        dt, B, C = self.x_proj(x.transpose(1, 2)).split([self.dt_rank, self.d_state, self.d_state], dim=-1)
+        xz = self.in_proj(h)  # (B, L, 2 Di): x, then the gate z
+        x = F.silu(self.causal_conv(xz[..., : self.d_inner]))
+        dt, B, C = self.x_proj(x).split([self.dt_rank, self.d_state, self.d_state], dim=-1)
         delta = F.linear(dt, self.dt_proj.weight).transpose(1, 2)  # (B, Di, L); bias goes in the scan
         A = -torch.exp(_at_least_fp32(self.A_log))
         D, bias = _at_least_fp32(self.D), _at_least_fp32(self.dt_proj.bias)
-        return x, delta, A, B.transpose(1, 2), C.transpose(1, 2), D, z, bias  # B, C: (B, N, L)
+        z = xz[..., self.d_inner :].transpose(1, 2)
+        B, C = B.transpose(1, 2), C.transpose(1, 2)  # (B, N, L)
+        return x.transpose(1, 2), delta, A, B, C, D, z, bias
+
+    def causal_conv(self, x: Tensor) -> Tensor:
+        """The depthwise causal ``conv1d`` of x (B, L, Di), channels last, as ``d_conv`` multiply-adds.
+
+        Same values as ``self.conv1d(x.transpose(1, 2))[..., :L]`` (its weights are used): with the
+        channels innermost the taps run vectorised, where the convolution's per-call cost and the
+        transposes around it took about twice as long at the small config's (20, 12, 128) inputs.
+        """
+        seqlen, taps = x.shape[1], self.d_conv
+        padded = F.pad(x, (0, 0, taps - 1, 0))
+        w = self.conv1d.weight[:, 0].t()  # (d_conv, Di)
+        y = torch.addcmul(self.conv1d.bias, padded[:, :seqlen], w[0])
+        for k in range(1, taps):
+            y = torch.addcmul(y, padded[:, k : k + seqlen], w[k])
+        return y
 
     def output(self, y: Tensor) -> Tensor:
         """The block output (B, L, d_model) of scan output y (B, Di, L)."""
@@ -151,10 +167,15 @@ def bidirectional(forward: Mamba, backward: Mamba, h: Tensor) -> tuple[Tensor, T
     """``(forward(h), backward(h.flip(1)).flip(1))`` with both scans in one grouped call (Vim / VMamba style).
 
     The two blocks keep their own parameters; their scan inputs are stacked along channels, with B and C
-    as two groups, which halves the scan's loop over L. Returns both outputs (B, L, d_model).
+    as two groups, which halves the pure-torch scan's loop over L. The compiled CPU scan has no such
+    loop, so there the blocks run one after the other (stacking cost more than it saved: 3.0 against
+    2.4 ms for both at (20, 12, 64)). Returns both outputs (B, L, d_model).
     """
     if forward.backend != backward.backend or forward.d_inner != backward.d_inner:
         raise EtsimError("bidirectional needs two Mamba blocks of the same width and scan backend")
+    params = (*forward.parameters(), *backward.parameters())
+    if scan_backend(h, forward.A_log, forward.backend, carries_grad(h, *params)) == "compiled":
+        return forward(h), backward(h.flip(1)).flip(1)  # no loop over L to share: no stacking
     u_f, dt_f, A_f, B_f, C_f, D_f, z_f, bias_f = forward.scan_args(h)
     u_b, dt_b, A_b, B_b, C_b, D_b, z_b, bias_b = backward.scan_args(h.flip(1))
     y = selective_scan(

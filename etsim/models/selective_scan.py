@@ -21,9 +21,11 @@ from torch import Tensor
 from torch.autograd.function import FunctionCtx, once_differentiable
 
 from etsim.errors import EtsimError
+from etsim.models.scan_kernels import scan_gated
 
-#: Backends `selective_scan` accepts; "auto" picks "cuda" when mamba_ssm's kernel applies, else "fast".
-BACKENDS = ("auto", "ref", "fast", "cuda")
+#: Backends `selective_scan` accepts; "auto" picks "cuda" when mamba_ssm's kernel applies, "compiled" for
+#: CPU inference (no gradient to carry), else "fast".
+BACKENDS = ("auto", "ref", "fast", "compiled", "cuda")
 #: Environment variable that replaces ``backend="auto"`` (an explicit backend argument wins).
 BACKEND_ENV = "ETSIM_SCAN_BACKEND"
 #: Largest state size mamba_ssm's CUDA kernel supports (csrc/selective_scan/selective_scan.cpp).
@@ -267,6 +269,40 @@ class SelectiveScanFn(torch.autograd.Function):
         return (*cast, None)
 
 
+def _compiled_scan(
+    u: Tensor,
+    delta: Tensor,
+    A: Tensor,
+    B: Tensor,
+    C: Tensor,
+    D: Tensor | None,
+    z: Tensor | None,
+    delta_bias: Tensor | None,
+    delta_softplus: bool,
+) -> tuple[Tensor, Tensor]:
+    """The scan by the compiled CPU kernel (:mod:`etsim.models.scan_kernels`), without gradients.
+
+    Returns out (Bt, Di, L) in u's dtype and h_L (Bt, Di, N) in compute dtype, as `SelectiveScanFn`.
+    """
+    dtype = _compute_dtype(u.dtype)
+    with torch.no_grad():
+        u_c = u.to(dtype).transpose(1, 2).contiguous()  # (Bt, L, Di): channels innermost
+        dt = delta.to(dtype).transpose(1, 2)
+        if delta_bias is not None:
+            dt = dt + delta_bias.to(dtype)
+        dt = (F.softplus(dt) if delta_softplus else dt).contiguous()
+        dA = torch.exp(dt.unsqueeze(2) * A.to(dtype).t().contiguous())  # (Bt, L, N, Di)
+        B_g = _grouped(B).to(dtype).transpose(-1, -2).contiguous()  # (Bt, G, L, N)
+        C_g = _grouped(C).to(dtype).transpose(-1, -2).contiguous()
+        skip = u_c.new_zeros(u.shape[1]) if D is None else D.to(dtype).contiguous()
+        gate = torch.ones_like(u_c) if z is None else F.silu(z.to(dtype).transpose(1, 2)).contiguous()
+        out = torch.empty_like(u_c)
+        last = u_c.new_empty(u.shape[0], u.shape[1], A.shape[1])
+        arrays = (u_c, dt, dA, B_g, C_g, skip, gate, out, last)
+        scan_gated(*(x.numpy() for x in arrays))
+    return out.transpose(1, 2).to(u.dtype), last
+
+
 @functools.cache
 def _mamba_ssm_scan() -> Callable[..., Any] | None:
     """mamba_ssm's CUDA ``selective_scan_fn``, imported on first use; None when it cannot load.
@@ -281,11 +317,17 @@ def _mamba_ssm_scan() -> Callable[..., Any] | None:
     return selective_scan_fn
 
 
-def scan_backend(u: Tensor, A: Tensor, backend: str = "auto") -> str:
-    """The backend `selective_scan` runs for these inputs: "ref", "fast" or "cuda".
+def carries_grad(*tensors: Tensor | None) -> bool:
+    """Whether autograd is on and one of ``tensors`` (None skipped) requires a gradient."""
+    return torch.is_grad_enabled() and any(x is not None and x.requires_grad for x in tensors)
+
+
+def scan_backend(u: Tensor, A: Tensor, backend: str = "auto", needs_grad: bool = True) -> str:
+    """The backend `selective_scan` runs for these inputs: "ref", "fast", "compiled" or "cuda".
 
     "auto" (or ``$ETSIM_SCAN_BACKEND`` when set) takes mamba_ssm's kernel for CUDA input with fp32 A
-    and N <= 256, outside torch.compile, when it imports; otherwise "fast".
+    and N <= 256, outside torch.compile, when it imports; the compiled CPU kernel for CPU input when no
+    gradient is needed (``needs_grad`` False) outside torch.compile; otherwise "fast".
     """
     if backend == "auto":
         backend = os.environ.get(BACKEND_ENV, "auto") or "auto"
@@ -299,16 +341,26 @@ def scan_backend(u: Tensor, A: Tensor, backend: str = "auto") -> str:
         if _mamba_ssm_scan() is None:
             raise EtsimError("scan backend 'cuda' needs mamba_ssm's selective_scan_fn, which does not import")
         return backend
+    if backend == "compiled":
+        if u.device.type != "cpu" or needs_grad:
+            raise EtsimError(
+                f"scan backend 'compiled' runs CPU inference only, got u on {u.device} "
+                f"{'with' if needs_grad else 'without'} gradients to carry"
+            )
+        return backend
     if backend != "auto":
         return backend
+    if torch.compiler.is_compiling():
+        return "fast"
     usable = (
         u.is_cuda
         and A.dtype == torch.float32
         and A.shape[-1] <= CUDA_MAX_D_STATE
-        and not torch.compiler.is_compiling()
         and _mamba_ssm_scan() is not None
     )
-    return "cuda" if usable else "fast"
+    if usable:
+        return "cuda"
+    return "compiled" if u.device.type == "cpu" and not needs_grad else "fast"
 
 
 def _check_shapes(
@@ -363,11 +415,12 @@ def selective_scan(
     (float64 for float64 input). The last state carries gradients on "ref" and "fast", not on "cuda".
     """
     _check_shapes(u, delta, A, B, C, D, z, delta_bias)
-    chosen = scan_backend(u, A, backend)
+    chosen = scan_backend(u, A, backend, carries_grad(u, delta, A, B, C, D, z, delta_bias))
     if chosen == "ref":
         return selective_scan_ref(u, delta, A, B, C, D, z, delta_bias, delta_softplus, return_last_state)
-    if chosen == "fast":
-        out, last = SelectiveScanFn.apply(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
+    if chosen in ("fast", "compiled"):
+        scan = SelectiveScanFn.apply if chosen == "fast" else _compiled_scan
+        out, last = scan(u, delta, A, B, C, D, z, delta_bias, delta_softplus)
         return (out, last) if return_last_state else out
     kernel = _mamba_ssm_scan()
     return kernel(
