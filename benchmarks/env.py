@@ -12,7 +12,10 @@ The E-TraMamba agent runs the shipped ``checkpoints/small_mono/model.pt`` (``sma
 (same cost per window; re-detection can differ, as confidences do).
 
 Usage: python benchmarks/env.py [--seconds S] [--agents a,b] [--width W --height H] [--stereo]
-[--checkpoint CKPT | --random-model small_mono] [--threads N] [--json PATH] [--quick].
+[--checkpoint CKPT | --random-model small_mono] [--threads N] [--open-loop] [--json PATH] [--quick].
+``--open-loop`` replays the scene's path without the drift bound, so an agent that loses the camera in
+the closed loop (its episode ends early, its first steps' warm-up windows dominate) is timed over the
+whole episode too.
 ``--quick`` (a smoke run, seconds): 96 x 72, 0.1 s, one torch thread, random ``small_mono`` weights.
 Prints a JSON record (with the machine and its load) and a short table.
 """
@@ -54,6 +57,8 @@ def bench_agent(name: str, args: argparse.Namespace, checkpoint: Path | None) ->
     """One timed episode of agent ``name``."""
     env_id = next(i for i, stereo in etsim.ENV_IDS.items() if stereo == args.stereo)
     config = {"width": args.width, "height": args.height, "episode_seconds": args.seconds}
+    if args.open_loop:  # the scene's path, no drift bound: every agent timed over the whole episode
+        config.update(pilot={"mode": "open_loop"}, termination={"max_drift_m": 1e9, "bounds_margin_m": 1e9})
     env = gym.make(env_id, scene=args.scene, config=config)
     agent = make_agent(name, env.unwrapped.config.max_features, checkpoint)
     start = time.perf_counter()
@@ -103,6 +108,12 @@ def main() -> None:
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's; --quick: 1)")
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     parser.add_argument("--quick", action="store_true", help="smoke run: 96 x 72, 0.1 s, random small_mono")
+    parser.add_argument(
+        "--open-loop",
+        action="store_true",
+        help="replay the scene's path and never end on drift, so an agent that loses the camera is timed "
+        "over the whole episode too (steady-state cost, not the closed loop's)",
+    )
     args = parser.parse_args()
     args.seconds = args.seconds or (0.1 if args.quick else 2.0)
     args.width = args.width or (96 if args.quick else 346)
@@ -129,6 +140,7 @@ def main() -> None:
         "width": args.width,
         "height": args.height,
         "seconds": args.seconds,
+        "open_loop": args.open_loop,
         "checkpoint": None
         if checkpoint is None
         else str(checkpoint if not args.random_model else args.random_model),
@@ -143,7 +155,8 @@ def main() -> None:
         write_text_atomic(args.json, json.dumps(record, indent=1))
     print(
         f"\n{args.width} x {args.height}, {'stereo' if args.stereo else 'mono+depth'}, {args.scene}, "
-        f"{args.seconds:g} sim s each; {record['machine']['torch_threads']} torch threads, load "
+        f"{args.seconds:g} sim s each, {'open loop' if args.open_loop else 'closed loop'}; "
+        f"{record['machine']['torch_threads']} torch threads, load "
         f"{load_before:.1f} -> {record['load_average_1min']['after']:.1f}"
     )
     print("sim s per wall s of the whole loop, of the agent alone and of the env alone")

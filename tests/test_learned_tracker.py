@@ -10,7 +10,7 @@ import torch
 
 from etsim.cli.main import main
 from etsim.errors import EtsimError
-from etsim.eval.learned import LearnedTracker
+from etsim.eval.learned import LearnedTracker, StepBuffer
 from etsim.eval.trackers import Sensor
 from etsim.events.types import make_events
 from etsim.models.config import ModelConfig
@@ -191,3 +191,88 @@ def test_representation_input_equals_raw_events():
     np.testing.assert_array_equal(raw["xy"], given["xy"])
     with pytest.raises(EtsimError, match=r"must be \(10, 40, 50\)"):
         LearnedTracker(model).track(truth[0], gray, t, [f[:5] for f in frames], sensor, depths=depths)
+
+
+def test_step_buffer_windows_are_the_appended_steps():
+    buffer = StepBuffer(keep=4, capacity=8)
+    steps = [torch.full((2, 3), float(k)) for k in range(30)]
+    for k, x in enumerate(steps):
+        buffer.append(x)
+        lo = max(0, k + 1 - 4)
+        torch.testing.assert_close(buffer.window(lo, k + 1), torch.stack(steps[lo : k + 1]))
+    assert len(buffer) == 30
+    with pytest.raises(EtsimError, match=r"steps \[20, 24\) are not held"):
+        buffer.window(20, 24)
+    with pytest.raises(EtsimError, match="at least twice keep"):
+        StepBuffer(keep=4, capacity=7)
+
+
+def test_long_stream_windows_get_each_steps_own_inputs():
+    """Past the buffer's capacity (3 windows), every window still sees its own steps' events and depth."""
+    from etsim.data.torch_dataset import normalize_depth
+    from etsim.events.representations import DEFAULT_REPRESENTATION, represent
+    from etsim.events.types import to_us
+
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    steps = 60
+    rng = np.random.default_rng(1)
+    t = np.arange(steps) / 240.0
+    events = [
+        make_events(rng.integers(0, W, 40), rng.integers(0, H, 40), np.full(40, int(t[k] * 1e6) - 1), True)
+        for k in range(steps)
+    ]
+    depths = rng.uniform(1, 5, (steps, H, W)).astype(np.float32)
+    edges = np.concatenate([[2 * to_us(t[0]) - to_us(t[1])], to_us(t)])
+    frames = [
+        represent(DEFAULT_REPRESENTATION, e, int(a), int(b), H, W, 5)
+        for e, a, b in zip(events, edges[:-1], edges[1:], strict=True)
+    ]
+    seen = []
+
+    class Recorder(torch.nn.Module):
+        def __init__(self):
+            super().__init__()
+            self.cfg = cfg
+
+        def forward(self, inp, iterations=None):
+            seen.append((inp.events[0].clone(), inp.depth[0].clone()))
+            xy = inp.xy
+            depth = torch.full(xy.shape[:3], 2.0)
+            return [Prediction(xy, depth, backproject(xy, depth, inp.intrinsics), torch.zeros(depth.shape))]
+
+    queries = np.array([[10.0, 10.0], [30.0, 20.0]])
+    LearnedTracker(Recorder()).track(
+        queries, np.zeros((H, W), np.float32), t, events, Sensor(K, W, H), depths=depths
+    )
+    ends = [6] + list(range(12, steps + 1, 6))  # the schedule: [0, 6), then [n - 12, n) every 6 steps
+    assert len(seen) == len(ends)
+    for (ev, dep), hi in zip(seen, ends, strict=True):
+        lo = max(0, hi - 12) if hi > 6 else 0
+        np.testing.assert_array_equal(ev.numpy(), np.stack(frames[lo:hi]))
+        np.testing.assert_array_equal(dep.numpy()[:, 0], normalize_depth(depths[lo:hi]))
+
+
+def test_streaming_scoring_takes_what_step_returns():
+    """run_method(streaming=True) scores step()'s output: extrapolations between windows, not refinements."""
+    from etsim.eval.tracking_eval import SequenceInputs, run_method
+
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t, truth, events, depths = _inputs()
+    truth = truth + 0.05 * np.arange(T)[:, None, None] ** 2  # curved: an extrapolation misses it
+    seq = SequenceInputs(
+        id="s/0",
+        timestamps=t,
+        ref_gray=np.zeros((H, W), np.float32),
+        depths=depths,
+        events=events,
+        events_right=None,
+        sensor=Sensor(K, W, H),
+        gt_xy=truth,
+        gt_xyz_cam=np.zeros((T, N, 3)),
+    )
+    offline = run_method(LearnedTracker(_Oracle(cfg, truth)), seq, "etramamba+depth")
+    streamed = run_method(LearnedTracker(_Oracle(cfg, truth)), seq, "etramamba+depth", streaming=True)
+    np.testing.assert_allclose(offline["xy"], truth, atol=1e-5)
+    np.testing.assert_allclose(streamed["xy"][11], truth[11], atol=1e-5)  # a window ends at step 11
+    np.testing.assert_allclose(streamed["xy"][12], extrapolate_half(truth[6:12], 7)[-1], atol=1e-4)
+    assert np.abs(streamed["xy"][12] - truth[12]).max() > 1e-3

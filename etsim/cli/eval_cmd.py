@@ -40,6 +40,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         action="store_true",
         help="every --checkpoint is a row of its own (named by its run directory); writes ablation.md",
     )
+    t.add_argument(
+        "--streaming",
+        action="store_true",
+        help="score the learned trackers on what step() returns at each step, as a closed-loop agent "
+        "gets it, not on the offline track()",
+    )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
     eval_vo_cmd.add_parser(actions)
@@ -57,7 +63,14 @@ def run_tracking(args: argparse.Namespace) -> None:
     if not checkpoints and "etramamba" in methods:  # the shipped small models
         checkpoints = [default_checkpoint(stereo=False), default_checkpoint(stereo=True)]
     results = evaluate(
-        args.dataset, args.split, methods, args.out, draw, checkpoints=checkpoints, ablation=args.ablation
+        args.dataset,
+        args.split,
+        methods,
+        args.out,
+        draw,
+        checkpoints=checkpoints,
+        ablation=args.ablation,
+        streaming=args.streaming,
     )
     label = load_manifest(args.dataset)["name"]
     table = results_table(results, label)

@@ -30,6 +30,45 @@ from etsim.train.windows import extrapolate_half, window_ending_at
 FALLBACK_DEPTH_M = 2.0
 
 
+class StepBuffer:
+    """Per-step tensors of one shape in one block, so that the steps of a window are a view of it.
+
+    It holds ``capacity`` steps; appending to a full buffer first moves its last ``keep`` steps to the
+    front: one copy of ``keep`` steps per ``capacity - keep`` appended, where stacking each window copied
+    the whole window every stride (a small_mono window's left events are 43 MB at 346 x 260).
+    """
+
+    def __init__(self, keep: int, capacity: int):
+        if capacity < 2 * keep:
+            raise EtsimError(f"StepBuffer: capacity {capacity} must be at least twice keep {keep}")
+        self.keep, self.capacity = keep, capacity
+        self._data: torch.Tensor | None = None
+        self._first = 0  # the step in slot 0
+        self._count = 0  # steps appended
+
+    def __len__(self) -> int:
+        return self._count
+
+    def append(self, x: torch.Tensor) -> None:
+        """Add the next step's tensor (copied in)."""
+        if self._data is None:
+            self._data = x.new_empty((self.capacity, *x.shape))
+        slot = self._count - self._first
+        if slot == self.capacity:  # the moved steps and their new slots do not overlap (capacity >= 2 keep)
+            self._data[: self.keep] = self._data[slot - self.keep : slot]
+            self._first, slot = self._count - self.keep, self.keep
+        self._data[slot] = x
+        self._count += 1
+
+    def window(self, lo: int, hi: int) -> torch.Tensor:
+        """Steps ``[lo, hi)`` (T, ...) as a view; they must be among the last ``keep`` kept."""
+        if not self._first <= lo < hi <= self._count:
+            raise EtsimError(
+                f"StepBuffer: steps [{lo}, {hi}) are not held (held [{self._first}, {self._count}))"
+            )
+        return self._data[lo - self._first : hi - self._first]
+
+
 class LearnedTracker:
     """The streaming E-TraMamba tracker (mono+depth or stereo, per the model's config)."""
 
@@ -68,8 +107,10 @@ class LearnedTracker:
         self._sensor, self._t = sensor, float(t0)
         self._q, self._gray = q, gray
         self._times, self._raw = [float(t0)], [(events, events_right)]
-        self._frames: list[torch.Tensor] = []  # per step: (C, H, W) model input channels (left [+ depth])
-        self._right: list[torch.Tensor] = []
+        # per step, apart so that a window of each is contiguous (the patch sampler reads it in place):
+        # the left event channels (C, H, W) and the normalised depth (1, H, W) or right events
+        self._frames = StepBuffer(self.window, 3 * self.window)
+        self._aux = StepBuffer(self.window, 3 * self.window)
         self._depths = [self._depth(depth)] if not self.cfg.stereo else []
         n = len(q)
         self._xy = [q.copy()]  # per step: the latest estimate (N, 2)
@@ -184,12 +225,11 @@ class LearnedTracker:
             t1 = to_us(t[j])
             t0 = to_us(t[j - 1]) if j > 0 else 2 * to_us(t[0]) - to_us(t[1]) if len(t) > 1 else t1 - 1
             left, right = self._raw[j]
-            frame = self._represent("events", left, t0, t1)
-            if not self.cfg.stereo:
-                frame = torch.cat([frame, torch.from_numpy(normalize_depth(self._depths[j]))[None]])
-            self._frames.append(frame)
+            self._frames.append(self._represent("events", left, t0, t1))
             if self.cfg.stereo:
-                self._right.append(self._represent("events_right", right, t0, t1))
+                self._aux.append(self._represent("events_right", right, t0, t1))
+            else:
+                self._aux.append(torch.from_numpy(normalize_depth(self._depths[j]))[None])
             self._raw[j] = (None, None)  # the raw events are no longer needed
 
     def _represent(self, name: str, events: np.ndarray, t0: int, t1: int) -> torch.Tensor:
@@ -209,12 +249,13 @@ class LearnedTracker:
     def _run(self, lo: int, hi: int) -> None:
         """Refine steps ``[lo, hi)`` with one model call and store the results."""
         self._channels(hi - 1)
-        s, dev, C = self._sensor, self.device, self.cfg.event_channels
-        frames = torch.stack(self._frames[lo:hi])[None].to(dev)
+        s, dev = self._sensor, self.device
+        events = self._frames.window(lo, hi)[None].to(dev)
+        aux = self._aux.window(lo, hi)[None].to(dev)
         K = torch.as_tensor(s.K, dtype=torch.float32, device=dev)[None]
         inp = WindowInputs(
-            events=frames[:, :, :C],
-            depth=None if self.cfg.stereo else frames[:, :, C:],
+            events=events,
+            depth=None if self.cfg.stereo else aux,
             ref_gray=torch.from_numpy(self._gray)[None, None].to(dev),
             queries=torch.as_tensor(self._q, dtype=torch.float32, device=dev)[None],
             xy=torch.as_tensor(np.stack(self._xy[lo:hi]), dtype=torch.float32, device=dev)[None],
@@ -222,7 +263,7 @@ class LearnedTracker:
             confidence=torch.as_tensor(np.stack(self._logit[lo:hi]), dtype=torch.float32, device=dev)[None],
         )
         if self.cfg.stereo:
-            inp.events_right = torch.stack(self._right[lo:hi])[None].to(dev)
+            inp.events_right = aux
             inp.disparity = torch.as_tensor(np.stack(self._z[lo:hi]), dtype=torch.float32, device=dev)[None]
             inp.baseline = torch.tensor([s.baseline], dtype=torch.float32, device=dev)
         pred = self.model(inp)[-1]
@@ -234,11 +275,8 @@ class LearnedTracker:
         for i, k in enumerate(range(lo, hi)):
             self._xy[k], self._z[k], self._logit[k] = xy[i], z[i], logit[i]
         self._refined = hi
-        for j in range(max(0, hi - self.window)):  # inputs no later window reaches (the tail's included)
-            self._frames[j] = None
-            if self.cfg.stereo:
-                self._right[j] = None
-            else:  # refined steps no longer read their depth map: a long stream keeps only a window's
+        if not self.cfg.stereo:  # refined steps no longer read their depth map: a long stream keeps
+            for j in range(max(0, hi - self.window)):  # only a window's (the tail's included)
                 self._depths[j] = None
 
     def _state(self, k: int) -> TrackStep:

@@ -1,9 +1,9 @@
 """Run trackers over a dataset split and score them: predictions on disk, per-sequence and mean metrics.
 
 ``results.json`` schema: ``{"methods": {NAME: {"mean": {...}, "sequences": {SEQ_ID: {...}}}}, "split":
-..., "dataset": ..., "models": {NAME: model config + "parameters"}}``; each ``{...}`` maps metric names
-(:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give 3D; ``models`` describes the
-learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
+..., "dataset": ..., "streaming": bool, "models": {NAME: model config + "parameters"}}``; each
+``{...}`` maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give
+3D; ``models`` describes the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
 ``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
 ``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
 
@@ -141,14 +141,19 @@ def load_sequence(root: Path, entry: dict) -> SequenceInputs:
     )
 
 
-def run_method(tracker: PointTracker, seq: SequenceInputs, name: str) -> dict[str, np.ndarray]:
+def run_method(
+    tracker: PointTracker, seq: SequenceInputs, name: str, streaming: bool = False
+) -> dict[str, np.ndarray]:
     """Track the sequence's first-step GT positions through all its steps (learned ones offline).
 
     The sensor a method needs comes from its name (``+depth``, ``+stereo``), for a learned one from its
-    model config.
+    model config. ``streaming``: a learned tracker is scored on what its ``step()`` returns at each step
+    (the refined estimate where a window ends, the extrapolation elsewhere), as an agent in the closed
+    loop gets it, instead of every step's estimate from the last window that covered it.
     """
     if isinstance(tracker, LearnedTracker):
-        run, stereo, depth = tracker.track, tracker.cfg.stereo, not tracker.cfg.stereo
+        stereo, depth = tracker.cfg.stereo, not tracker.cfg.stereo
+        run = functools.partial(run_tracker, tracker) if streaming else tracker.track
     else:
         run, stereo, depth = (
             functools.partial(run_tracker, tracker),
@@ -212,10 +217,12 @@ def evaluate(
     on_sequence: Callable[[SequenceInputs, dict[str, dict]], None] | None = None,
     checkpoints: list[Path] = (),
     ablation: bool = False,
+    streaming: bool = False,
 ) -> dict:
     """Run every method on every sequence of ``split``; write predictions and ``results.json``.
 
-    ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`).
+    ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`);
+    ``streaming`` scores them as :func:`run_method` says.
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
@@ -228,7 +235,7 @@ def evaluate(
         seq = load_sequence(root, entry)
         preds = {}
         for name, factory in factories.items():
-            preds[name] = run_method(factory(), seq, name)
+            preds[name] = run_method(factory(), seq, name, streaming)
             write_predictions(out, name, seq, preds[name])
             per_method[name][seq.id] = score(seq, preds[name])
         if on_sequence is not None:
@@ -236,6 +243,7 @@ def evaluate(
     results = {
         "dataset": str(root),
         "split": split,
+        "streaming": streaming,
         "methods": {
             name: {"mean": mean_over_sequences(list(seqs.values())), "sequences": seqs}
             for name, seqs in per_method.items()
