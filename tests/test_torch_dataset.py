@@ -409,6 +409,15 @@ def test_compiled_sampler_matches_grid_sample(dtype, monkeypatch):
         torch.testing.assert_close(compiled, grid, atol=tol, rtol=0)
 
 
+def test_nan_and_far_centres_read_as_grid_sample_reads_them(sampler):
+    images = torch.rand(1, 2, 20, 30, generator=torch.Generator().manual_seed(3))
+    centers = torch.tensor([[[float("nan"), 5.0], [1e30, 3.0], [float("inf"), 4.0], [5.0, 5.0]]])
+    p = extract_patches(images, centers, 5)[0]
+    assert torch.isnan(p[0]).all() and torch.isnan(p[2]).all()
+    assert torch.equal(p[1], torch.zeros(2, 5, 5))
+    torch.testing.assert_close(p[3], images[0, :, 3:8, 3:8])
+
+
 def test_stacked_images_sample_as_their_concatenation(sampler):
     g = torch.Generator().manual_seed(1)
     events, depth = torch.rand(2, 3, 20, 24, generator=g), torch.rand(2, 1, 20, 24, generator=g)

@@ -214,12 +214,19 @@ def test_too_few_features_keeps_constant_velocity():
     empty = vo.update(np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros(0, dtype=bool))
     assert not empty.ok and empty.n_common == 0 and empty.n_inliers == 0
     np.testing.assert_allclose(empty.T_wc, first.T_wc @ motion, atol=1e-12)
-    again = vo.update(*_observe(rng, X, gt[3]))  # nothing to match against the empty step
-    assert not again.ok
-    back = vo.update(*_observe(rng, X, gt[4]))
+    # the empty step kept the reference (step 0): the next step is fitted against it, exactly
+    again = vo.update(*_observe(rng, X, gt[3]))
+    assert again.ok and again.n_inliers >= 30
+    np.testing.assert_allclose(again.T_wc, gt[3], atol=1e-9)
+    # a step whose features share no id with the reference fails and becomes the reference
+    ids, xyz, valid = _observe(rng, X, gt[4])
+    lost = vo.update(ids + 10**6, xyz, valid)  # renamed: all new features
+    assert not lost.ok and lost.n_common == 0
+    ids, xyz, valid = _observe(rng, X, gt[4])
+    back = vo.update(ids + 10**6, xyz, valid)
     assert back.ok and back.n_inliers >= 30
-    relative = invert_pose(again.T_wc) @ back.T_wc
-    np.testing.assert_allclose(relative, invert_pose(gt[3]) @ gt[4], atol=1e-12)
+    relative = invert_pose(lost.T_wc) @ back.T_wc
+    np.testing.assert_allclose(relative, np.eye(4), atol=1e-12)
 
 
 def test_poses_stay_rigid_through_long_fallback_runs():

@@ -4,8 +4,9 @@ A patch's samples sit at integer offsets from its centre, so all of them share t
 part: each patch row is a weighted sum of two image rows and two columns, a contiguous loop that
 compiles to SIMD, where ``grid_sample`` weighs every sample on its own and strides across channels
 (small_mono window, 240 patches of 10 x 31 x 31 from 346 x 260 frames: 8.3 ms in ``grid_sample``).
-Samples off the image read 0, as ``grid_sample(padding_mode="zeros", align_corners=True)``. Each patch
-is written by one thread, so the output does not depend on the thread count.
+Samples off the image read 0 and a NaN or infinite centre reads NaN, as ``grid_sample(padding_mode="zeros",
+align_corners=True)`` does. Each patch is written by one thread, so the output does not depend on the
+thread count.
 """
 
 from __future__ import annotations
@@ -14,6 +15,10 @@ import math
 
 import numba
 import numpy as np
+
+#: Centres farther than this from the origin (px) sample nothing of any image; it also keeps the integer
+#: conversion of the patch corner far from overflow.
+FAR_PX = 1e6
 
 
 @numba.njit(cache=True, inline="always")
@@ -65,9 +70,16 @@ def sample_patches(images: np.ndarray, centers: np.ndarray, out: np.ndarray, cha
     r = P // 2
     for task in numba.prange(B * N):
         b, n = task // N, task % N
-        fx, fy = math.floor(centers[b, n, 0]), math.floor(centers[b, n, 1])
-        wx = images.dtype.type(centers[b, n, 0] - fx)
-        wy = images.dtype.type(centers[b, n, 1] - fy)
+        cx, cy = centers[b, n, 0], centers[b, n, 1]
+        if not (math.isfinite(cx) and math.isfinite(cy)):  # as grid_sample: NaN or inf reads NaN
+            out[b, n, channel0 : channel0 + C] = np.nan
+            continue
+        if not (abs(cx) < FAR_PX and abs(cy) < FAR_PX):  # every sample is off the image
+            out[b, n, channel0 : channel0 + C] = 0
+            continue
+        fx, fy = math.floor(cx), math.floor(cy)
+        wx = images.dtype.type(cx - fx)
+        wy = images.dtype.type(cy - fy)
         x0, y0 = int(fx) - r, int(fy) - r
         weights = ((1 - wx) * (1 - wy), wx * (1 - wy), (1 - wx) * wy, wx * wy)
         inside = x0 >= 0 and y0 >= 0 and x0 + P < W and y0 + P < H

@@ -16,7 +16,9 @@ What is checked, and what happens (:class:`ActionError` is a ``ValueError`` nami
   :class:`ActionError`;
 - whatever an invalid slot holds (NaN included) is ignored;
 - no valid features, or too few consistent ones: not an error; the odometry repeats its last motion
-  (constant velocity) and ``info["vo_ok"]`` is False (``info["n_features"]`` says how many were given).
+  (constant velocity) and ``info["vo_ok"]`` is False (``info["n_features"]`` says how many were given);
+  a step with no valid feature also keeps the odometry's reference keyframe, so the next step with
+  features is fitted against it.
 """
 
 from __future__ import annotations

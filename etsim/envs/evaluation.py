@@ -35,6 +35,7 @@ from etsim.errors import EtsimError
 from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
 from etsim.vo.metrics import trajectory_metrics
+from etsim.vo.track_error import first_sight_errors_px
 from etsim.vo.tum import write_tum
 
 #: Images (RGB, events, depth) kept per sim second of an episode log and its recording.
@@ -47,6 +48,7 @@ TABLE_COLUMNS = (
     ("drift_pct", "drift (%)"),
     ("rot_drift_deg_per_m", "rot. drift (deg/m)"),
     ("features_per_step", "features/step"),
+    ("feature_error_px", "feature err. (px)"),
     ("wall_s_per_sim_s", "wall s / sim s"),
 )
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
@@ -240,10 +242,17 @@ def run_logged_episode(
 
 
 def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
-    """The episode's row of results.json: drift metrics, features, VO health, timings."""
+    """The episode's row of results.json: drift metrics, features, VO health, timings.
+
+    ``feature_error_px`` is the median of :func:`~etsim.vo.track_error.first_sight_errors_px` (NaN when
+    no feature was sent twice).
+    """
     if len(log.t) < 2:
         raise EtsimError(f"{log.agent} {log.episode}: the episode ended after {len(log.t)} step(s)")
     sim_s = log.sim_seconds
+    errors = first_sight_errors_px(
+        log.features_ids, log.features_points, log.features_valid, log.T_wc_gt, log.K
+    )
     return {
         "episode": log.episode,
         "scene": log.scene,
@@ -251,6 +260,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         **trajectory_metrics(log.t, log.T_wc_gt, log.T_wc_est),
         "final_drift_m": float(log.drift_m[-1]),
         "features_per_step": float(log.n_features.mean()),
+        "feature_error_px": float(np.median(errors)) if errors.size else math.nan,
         "inliers_per_step": float(log.n_inliers.mean()),
         "vo_ok_share": float(log.vo_ok.mean()),
         "steps": len(log.t),

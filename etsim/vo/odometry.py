@@ -123,8 +123,10 @@ class FeatureOdometry:
     keyframe, see :class:`OdometryConfig`; with ``keyframe_steps=1`` the previous step) to this one and
     composes it with the reference's pose. When fewer than ``min_inliers`` features agree (no features,
     no common ids, a degenerate or failed fit) it repeats the last per-step motion (constant velocity,
-    identity before any fit), reports ok=False and makes this step the reference. Updates are assumed
-    equally spaced in time (one tracking step).
+    identity before any fit), reports ok=False and makes this step the reference, unless the step had
+    no valid feature at all: then the reference stays, so that the next step with features is fitted
+    against it (a tracker that skips steps, or one that sends nothing until its first refinement, costs
+    only the prediction of those steps). Updates are assumed equally spaced in time (one tracking step).
     """
 
     def __init__(
@@ -148,6 +150,10 @@ class FeatureOdometry:
         if s.key_ids is None:
             self.state = replace(s, key_ids=cur_ids, key_xyz=cur_xyz)
             return OdometryStep(s.T_wc.copy(), 0, 0, True)
+        if cur_ids.size == 0:  # nothing to fit or to refer to: predict, keep the reference
+            T_wc = _rigid(s.T_wc @ s.T_prev_cur)
+            self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1)
+            return OdometryStep(T_wc.copy(), 0, 0, False)
         _, i_key, i_cur = np.intersect1d(s.key_ids, cur_ids, assume_unique=True, return_indices=True)
         fit = ransac_rigid(
             cur_xyz[i_cur], s.key_xyz[i_key], self.rng, cfg.threshold_m, cfg.iterations, cfg.min_inliers

@@ -1,0 +1,59 @@
+"""First-sight feature errors against hand-built tracks: exact tracks give 0, a known pixel offset shows."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+
+from etsim.errors import EtsimError
+from etsim.geometry import invert_pose, make_pose, transform_points
+from etsim.vo.track_error import first_sight_errors_px
+
+K = np.array([[225.0, 0, 172.5], [0, 225.0, 129.5], [0, 0, 1]])
+
+
+def _episode(steps=20, n=6, seed=0):
+    """A camera moving and turning past static world points; the exact camera-frame points per step."""
+    rng = np.random.default_rng(seed)
+    X = rng.uniform([-1, -1, 3], [1, 1, 5], (n, 3))
+    poses = np.stack(
+        [
+            make_pose(Rotation.from_euler("y", 0.5 * k, degrees=True).as_matrix(), [0.02 * k, 0, 0])
+            for k in range(steps)
+        ]
+    )
+    points = np.stack([transform_points(invert_pose(T), X) for T in poses])
+    ids = np.tile(np.arange(10, 10 + n), (steps, 1))
+    return ids, points, np.ones((steps, n), bool), poses
+
+
+def test_exact_tracks_have_no_error_and_a_pixel_offset_is_measured():
+    ids, points, valid, poses = _episode()
+    errors = first_sight_errors_px(ids, points, valid, poses, K)
+    assert errors.shape == (19 * 6,)
+    np.testing.assert_allclose(errors, 0, atol=1e-9)
+    # feature 0 drifts 3 px right from step 5 on: shift its point by 3 px at its own depth
+    moved = points.copy()
+    moved[5:, 0, 0] += 3.0 * moved[5:, 0, 2] / K[0, 0]
+    errors = first_sight_errors_px(ids, moved, valid, poses, K).reshape(19, 6)
+    np.testing.assert_allclose(errors[4:, 0], 3.0, atol=1e-9)
+    np.testing.assert_allclose(errors[:, 1:], 0, atol=1e-9)
+
+
+def test_invalid_slots_and_new_ids_start_no_error():
+    ids, points, valid, poses = _episode()
+    valid[:8, 2] = False  # feature 2 is first sent at step 8, where its point is wrong by 1 m
+    points[8, 2] += 1.0
+    points[:8, 2] = np.nan  # invalid slots may hold anything
+    errors = first_sight_errors_px(ids, points, valid, poses, K)
+    assert np.isfinite(errors).all()
+    assert errors.max() > 10  # feature 2's wrong first sight: later exact points disagree with it
+    ids[10:, 3] = 99  # renamed from step 10: a new feature, no error at its first sight
+    assert first_sight_errors_px(ids, points, valid, poses, K).size == errors.size - 1
+
+
+def test_shapes_are_checked():
+    ids, points, valid, poses = _episode()
+    with pytest.raises(EtsimError, match="first_sight_errors_px: need ids"):
+        first_sight_errors_px(ids, points[:, :3], valid, poses, K)
