@@ -186,6 +186,7 @@ def test_recordings_hold_the_episode_and_view_remakes_them(evaluated, tmp_path):
     expected = {"/world/camera_gt", "/world/camera_est", "/world/path_gt", "/world/path_est", "/events"}
     expected |= {"/world/camera_gt/image/rgb", "/world/camera_gt/image/depth", "/world/features"}
     expected |= {"/world/camera_gt/image/features", "/world/gt_features", "/metrics/drift_m"}
+    expected |= {"/metrics/feature_error_px"}
     assert expected <= entities
     out = tmp_path / "again.rrd"
     assert main(["view", str(evaluated / "oracle" / "office_000"), "--out", str(out)]) == 0

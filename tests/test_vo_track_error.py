@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from etsim.errors import EtsimError
 from etsim.geometry import invert_pose, make_pose, transform_points
-from etsim.vo.track_error import first_sight_errors_px
+from etsim.vo.track_error import first_sight_errors_px, median_per_step
 
 K = np.array([[225.0, 0, 172.5], [0, 225.0, 129.5], [0, 0, 1]])
 
@@ -30,15 +30,22 @@ def _episode(steps=20, n=6, seed=0):
 
 def test_exact_tracks_have_no_error_and_a_pixel_offset_is_measured():
     ids, points, valid, poses = _episode()
-    errors = first_sight_errors_px(ids, points, valid, poses, K)
+    steps, errors = first_sight_errors_px(ids, points, valid, poses, K)
     assert errors.shape == (19 * 6,)
+    np.testing.assert_array_equal(steps, np.repeat(np.arange(1, 20), 6))
     np.testing.assert_allclose(errors, 0, atol=1e-9)
     # feature 0 drifts 3 px right from step 5 on: shift its point by 3 px at its own depth
     moved = points.copy()
     moved[5:, 0, 0] += 3.0 * moved[5:, 0, 2] / K[0, 0]
-    errors = first_sight_errors_px(ids, moved, valid, poses, K).reshape(19, 6)
-    np.testing.assert_allclose(errors[4:, 0], 3.0, atol=1e-9)
-    np.testing.assert_allclose(errors[:, 1:], 0, atol=1e-9)
+    steps, errors = first_sight_errors_px(ids, moved, valid, poses, K)
+    np.testing.assert_allclose(errors.reshape(19, 6)[4:, 0], 3.0, atol=1e-9)
+    np.testing.assert_allclose(errors.reshape(19, 6)[:, 1:], 0, atol=1e-9)
+    # per step: median of 6 (one at 3 px) is 0; with features 0-3 all moved, the median is 3
+    moved[5:, :4, 0] += 3.0 * moved[5:, :4, 2] / K[0, 0] - (moved[5:, :4, 0] - points[5:, :4, 0])
+    per_step = median_per_step(*first_sight_errors_px(ids, moved, valid, poses, K), 20)
+    assert np.isnan(per_step[0])
+    np.testing.assert_allclose(per_step[1:5], 0, atol=1e-9)
+    np.testing.assert_allclose(per_step[5:], 3.0, atol=1e-9)
 
 
 def test_invalid_slots_and_new_ids_start_no_error():
@@ -46,11 +53,11 @@ def test_invalid_slots_and_new_ids_start_no_error():
     valid[:8, 2] = False  # feature 2 is first sent at step 8, where its point is wrong by 1 m
     points[8, 2] += 1.0
     points[:8, 2] = np.nan  # invalid slots may hold anything
-    errors = first_sight_errors_px(ids, points, valid, poses, K)
+    _, errors = first_sight_errors_px(ids, points, valid, poses, K)
     assert np.isfinite(errors).all()
     assert errors.max() > 10  # feature 2's wrong first sight: later exact points disagree with it
     ids[10:, 3] = 99  # renamed from step 10: a new feature, no error at its first sight
-    assert first_sight_errors_px(ids, points, valid, poses, K).size == errors.size - 1
+    assert first_sight_errors_px(ids, points, valid, poses, K)[1].size == errors.size - 1
 
 
 def test_shapes_are_checked():

@@ -250,7 +250,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     if len(log.t) < 2:
         raise EtsimError(f"{log.agent} {log.episode}: the episode ended after {len(log.t)} step(s)")
     sim_s = log.sim_seconds
-    errors = first_sight_errors_px(
+    _, errors = first_sight_errors_px(
         log.features_ids, log.features_points, log.features_valid, log.T_wc_gt, log.K
     )
     return {

@@ -9,7 +9,8 @@ Written to an ``.rrd`` file (atomically: a finished recording or none), sent to 
   paths); ``world/features`` (the agent's points placed by the estimated pose) and ``world/gt_features``
   (ground truth, by the true pose);
 - ``events`` (ON blue, OFF red on white), ``reference`` (the reset / first gray frame);
-- ``metrics/*``: drift (m and % of the path so far), ATE so far, features and inliers per step.
+- ``metrics/*``: drift (m and % of the path so far), ATE so far, features and inliers per step, and
+  the median first-sight error of the step's features (:mod:`etsim.vo.track_error`).
 
 Timelines: ``sim_time`` (seconds) and ``step``. A feature keeps its colour for its id
 (:func:`etsim.viz.contact_sheet.ids_to_bgr`).
@@ -34,6 +35,7 @@ from etsim.files import atomic_path
 from etsim.geometry import invert_pose, project, transform_points
 from etsim.render.frame import display_gray
 from etsim.viz.contact_sheet import ids_to_bgr
+from etsim.vo.track_error import first_sight_errors_px, median_per_step
 
 APPLICATION_ID = "etsim"
 _GT_RGB = (60, 200, 60)
@@ -137,6 +139,10 @@ def record_episode(rec: rr.RecordingStream, log: EpisodeLog) -> None:
     length = np.concatenate(
         [[0.0], np.cumsum(np.linalg.norm(np.diff(log.T_wc_gt[:, :3, 3], axis=0), axis=1))]
     )
+    feature_error = median_per_step(
+        *first_sight_errors_px(log.features_ids, log.features_points, log.features_valid, log.T_wc_gt, log.K),
+        len(log.t),
+    )
     for k, t in enumerate(log.t):
         rec.set_time("sim_time", duration=float(t))
         rec.set_time("step", sequence=k)
@@ -154,6 +160,8 @@ def record_episode(rec: rr.RecordingStream, log: EpisodeLog) -> None:
         rec.log("metrics/ate_rmse_m", rr.Scalars(float(log.ate_rmse_m[k])))
         rec.log("metrics/n_features", rr.Scalars(float(log.n_features[k])))
         rec.log("metrics/n_inliers", rr.Scalars(float(log.n_inliers[k])))
+        if np.isfinite(feature_error[k]):
+            rec.log("metrics/feature_error_px", rr.Scalars(float(feature_error[k])))
         if k in image_of:
             i = image_of[k]
             rec.log("world/camera_gt/image/rgb", rr.Image(log.rgb[i]).compress(jpeg_quality=JPEG_QUALITY))

@@ -19,11 +19,12 @@ from etsim.geometry import invert_pose, project, transform_points
 
 def first_sight_errors_px(
     ids: np.ndarray, points: np.ndarray, valid: np.ndarray, T_wc_gt: np.ndarray, K: np.ndarray
-) -> np.ndarray:
-    """Pixel errors of every valid feature at every step after its first (module docstring), flat.
+) -> tuple[np.ndarray, np.ndarray]:
+    """Pixel errors of every valid feature at every step after its first (module docstring).
 
     ``ids`` (T, M) int, ``points`` (T, M, 3) camera-frame metres, ``valid`` (T, M) bool, ``T_wc_gt``
-    (T, 4, 4), ``K`` (3, 3). Observations whose point or truth lies behind the camera are skipped.
+    (T, 4, 4), ``K`` (3, 3). Returns ``(steps (E,) int, errors (E,) px)``, one entry per observation in
+    step order; observations whose point or truth lies behind the camera are skipped.
     """
     ids, points, valid = np.asarray(ids), np.asarray(points, np.float64), np.asarray(valid, bool)
     T_wc_gt = np.asarray(T_wc_gt, np.float64)
@@ -34,7 +35,7 @@ def first_sight_errors_px(
             f"got {ids.shape}, {points.shape}, {valid.shape}, {T_wc_gt.shape}"
         )
     world: dict[int, np.ndarray] = {}
-    errors = []
+    steps, errors = [], []
     for k in range(T):
         step_ids, p = ids[k][valid[k]], points[k][valid[k]]
         seen = np.array([i in world for i in step_ids.tolist()], bool)
@@ -44,6 +45,19 @@ def first_sight_errors_px(
             uv, z = project(K, p[seen])
             front = (truth_z > 0) & (z > 0)
             errors.append(np.linalg.norm(truth_uv[front] - uv[front], axis=1))
+            steps.append(np.full(int(front.sum()), k))
         for i, X in zip(step_ids[~seen].tolist(), transform_points(T_wc_gt[k], p[~seen]), strict=True):
             world[i] = X
-    return np.concatenate(errors) if errors else np.zeros(0)
+    if not errors:
+        return np.zeros(0, np.int64), np.zeros(0)
+    return np.concatenate(steps).astype(np.int64), np.concatenate(errors)
+
+
+def median_per_step(steps: np.ndarray, errors: np.ndarray, n_steps: int) -> np.ndarray:
+    """(n_steps,) median error of each step's observations, NaN at steps without any."""
+    out = np.full(n_steps, np.nan)
+    if steps.size:
+        bounds = np.flatnonzero(np.diff(steps)) + 1
+        for chunk, values in zip(np.split(steps, bounds), np.split(errors, bounds), strict=True):
+            out[chunk[0]] = np.median(values)
+    return out
