@@ -6,7 +6,7 @@ true pose. The distance in pixels between that projection and the projection of 
 ``p(k)`` is what the VO's rigid fit sees as error relative to a keyframe: it grows with 2D drift and
 with depth that disagrees with the first sight, whatever the tracker. It is defined for any agent
 from its actions and the true poses alone (an episode log has both); points on moving bodies count as
-errors, as they do for the VO.
+errors, as they do for the VO, and an id sent again after a gap is the same feature, as the VO takes it.
 """
 
 from __future__ import annotations
