@@ -412,7 +412,8 @@ def selective_scan(
     """Selective scan with mamba_ssm's signature, shapes checked, run by the backend `scan_backend` picks.
 
     Returns out (Bt, Di, L) in u's dtype and, with ``return_last_state``, h_L (Bt, Di, N) in float32
-    (float64 for float64 input). The last state carries gradients on "ref" and "fast", not on "cuda".
+    (float64 for float64 input). The last state carries gradients on "ref" and "fast", not on "cuda";
+    "compiled" carries none (it runs only where none is needed).
     """
     _check_shapes(u, delta, A, B, C, D, z, delta_bias)
     chosen = scan_backend(u, A, backend, carries_grad(u, delta, A, B, C, D, z, delta_bias))
