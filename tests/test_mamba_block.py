@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 
 import pytest
@@ -81,11 +82,16 @@ def test_compiled_forward_equals_token_by_token_steps():
     torch.testing.assert_close(torch.stack(steps, 1), whole, atol=1e-10, rtol=0)
 
 
-def test_causal_conv_equals_the_depthwise_conv1d():
+@pytest.mark.parametrize("compiled", [False, True])
+def test_causal_conv_equals_the_depthwise_conv1d(compiled):
+    """The taps (training) and the compiled loop (inference) both convolve the first Di channels."""
     block = small_block()
-    x = torch.randn(2, 7, block.d_inner, dtype=torch.float64)
-    expected = block.conv1d(x.transpose(1, 2))[..., :7].transpose(1, 2)
-    torch.testing.assert_close(block.causal_conv(x), expected, atol=1e-12, rtol=0)
+    xz = torch.randn(2, 7, 2 * block.d_inner, dtype=torch.float64)
+    expected = block.conv1d(xz[..., : block.d_inner].transpose(1, 2))[..., :7].transpose(1, 2)
+    with torch.no_grad() if compiled else contextlib.nullcontext():
+        got = block.causal_conv(xz)
+    assert got.requires_grad != compiled
+    torch.testing.assert_close(got, expected, atol=1e-12, rtol=0)
 
 
 def test_output_is_causal():

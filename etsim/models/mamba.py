@@ -14,6 +14,7 @@ import torch.nn.functional as F
 from torch import Tensor, nn
 
 from etsim.errors import EtsimError
+from etsim.models.scan_kernels import causal_conv as causal_conv_kernel
 from etsim.models.selective_scan import carries_grad, scan_backend, selective_scan
 
 #: mamba_simple's dt initialisation: dt = exp(U(log DT_MIN, log DT_MAX)) clamped below at DT_INIT_FLOOR.
@@ -99,7 +100,7 @@ class Mamba(nn.Module):
         if h.dim() != 3 or h.shape[-1] != self.d_model:
             raise EtsimError(f"Mamba input must be (B, L, d_model={self.d_model}), got {tuple(h.shape)}")
         xz = self.in_proj(h)  # (B, L, 2 Di): x, then the gate z
-        x = F.silu(self.causal_conv(xz[..., : self.d_inner]))
+        x = F.silu(self.causal_conv(xz))
         dt, B, C = self.x_proj(x).split([self.dt_rank, self.d_state, self.d_state], dim=-1)
         delta = F.linear(dt, self.dt_proj.weight).transpose(1, 2)  # (B, Di, L); bias goes in the scan
         A = -torch.exp(_at_least_fp32(self.A_log))
@@ -108,13 +109,18 @@ class Mamba(nn.Module):
         B, C = B.transpose(1, 2), C.transpose(1, 2)  # (B, N, L)
         return x.transpose(1, 2), delta, A, B, C, D, z, bias
 
-    def causal_conv(self, x: Tensor) -> Tensor:
-        """The depthwise causal ``conv1d`` of x (B, L, Di), channels last, as ``d_conv`` multiply-adds.
+    def causal_conv(self, xz: Tensor) -> Tensor:
+        """The depthwise causal ``conv1d`` of x = ``xz[..., :Di]`` (B, L, >= Di), channels last: (B, L, Di).
 
-        Same values as ``self.conv1d(x.transpose(1, 2))[..., :L]`` (its weights are used): with the
-        channels innermost the taps run vectorised, where the convolution's per-call cost and the
-        transposes around it took about twice as long at the small config's (20, 12, 128) inputs.
+        Same values as ``self.conv1d(x.transpose(1, 2))[..., :L]`` (its weights are used), as ``d_conv``
+        multiply-adds with the channels innermost, where the convolution's per-call cost and the
+        transposes around it took about twice as long at the small config's (20, 12, 128) inputs. For
+        CPU inference a compiled loop (:func:`etsim.models.scan_kernels.causal_conv`) reads ``xz`` in
+        place: 118 -> about 40 us a call there.
         """
+        if xz.device.type == "cpu" and not carries_grad(xz, self.conv1d.weight, self.conv1d.bias):
+            return self._compiled_conv(xz)
+        x = xz[..., : self.d_inner]
         seqlen, taps = x.shape[1], self.d_conv
         padded = F.pad(x, (0, 0, taps - 1, 0))
         w = self.conv1d.weight[:, 0].t()  # (d_conv, Di)
@@ -122,6 +128,16 @@ class Mamba(nn.Module):
         for k in range(1, taps):
             y = torch.addcmul(y, padded[:, k : k + seqlen], w[k])
         return y
+
+    def _compiled_conv(self, xz: Tensor) -> Tensor:
+        """:meth:`causal_conv` by the compiled CPU kernel (inference), in at least float32."""
+        dtype = torch.promote_types(xz.dtype, torch.float32)
+        y = xz.new_empty((*xz.shape[:2], self.d_inner), dtype=dtype)
+        w = self.conv1d.weight[:, 0].t().to(dtype).contiguous()
+        b = self.conv1d.bias.to(dtype).contiguous()
+        with torch.no_grad():
+            causal_conv_kernel(xz.to(dtype).contiguous().numpy(), w.numpy(), b.numpy(), y.numpy())
+        return y.to(xz.dtype)
 
     def output(self, y: Tensor) -> Tensor:
         """The block output (B, L, d_model) of scan output y (B, Di, L)."""

@@ -57,3 +57,26 @@ def scan_gated(
             for d in range(H):
                 o[d] = (acc[d] + skip[d] * ut[d]) * gt[d]
         last[b, lo : lo + H] = h.T
+
+
+@numba.njit(cache=True, parallel=True)
+def causal_conv(xz: np.ndarray, weight_t: np.ndarray, bias: np.ndarray, out: np.ndarray) -> None:
+    """Write the depthwise causal conv of ``xz[..., :Di]`` (B, L, >= Di) into ``out`` (B, L, Di).
+
+    ``weight_t`` (K, Di) is ``nn.Conv1d``'s weight transposed and ``bias`` (Di,) its bias:
+    ``out[t] = bias + sum_k weight_t[k] x[t - K + 1 + k]`` with x zero before the start. Channels
+    innermost, so the loop over them vectorises; one thread per batch item.
+    """
+    B, L, Di = out.shape
+    K = weight_t.shape[0]
+    for b in numba.prange(B):
+        for t in range(L):
+            o = out[b, t]
+            for d in range(Di):
+                o[d] = bias[d]
+            for k in range(K):
+                s = t - K + 1 + k
+                if s >= 0:
+                    x, w = xz[b, s, :Di], weight_t[k]
+                    for d in range(Di):
+                        o[d] += w[d] * x[d]
