@@ -90,6 +90,16 @@ def selective_scan_ref(
     return (out, x) if return_last_state else out
 
 
+def _step_sizes(
+    delta: Tensor, delta_bias: Tensor | None, softplus: bool, dtype: torch.dtype
+) -> tuple[Tensor, Tensor]:
+    """The step sizes: delta (Bt, Di, L) in ``dtype`` plus its bias, before and after ``softplus``."""
+    delta_raw = delta.to(dtype)
+    if delta_bias is not None:
+        delta_raw = delta_raw + delta_bias.to(dtype)[:, None]
+    return delta_raw, F.softplus(delta_raw) if softplus else delta_raw
+
+
 def _time_major(
     u: Tensor, delta: Tensor, A: Tensor, B: Tensor, C: Tensor, delta_bias: Tensor | None, softplus: bool
 ) -> tuple[Tensor, ...]:
@@ -102,10 +112,7 @@ def _time_major(
     batch, dim, seqlen = u.shape
     B, C = _grouped(B), _grouped(C)
     groups, n_state = B.shape[1], A.shape[1]
-    delta_raw = delta.to(dtype)
-    if delta_bias is not None:
-        delta_raw = delta_raw + delta_bias.to(dtype)[:, None]
-    dt = F.softplus(delta_raw) if softplus else delta_raw
+    delta_raw, dt = _step_sizes(delta, delta_bias, softplus, dtype)
     shape = (seqlen, batch, groups, dim // groups)
     dt_tm = dt.permute(2, 0, 1).reshape(shape).contiguous()
     u_tm = u.to(dtype).permute(2, 0, 1).reshape(shape).contiguous()
@@ -287,10 +294,7 @@ def _compiled_scan(
     dtype = _compute_dtype(u.dtype)
     with torch.no_grad():
         u_c = u.to(dtype).transpose(1, 2).contiguous()  # (Bt, L, Di): channels innermost
-        dt = delta.to(dtype).transpose(1, 2)
-        if delta_bias is not None:
-            dt = dt + delta_bias.to(dtype)
-        dt = (F.softplus(dt) if delta_softplus else dt).contiguous()
+        dt = _step_sizes(delta, delta_bias, delta_softplus, dtype)[1].transpose(1, 2).contiguous()
         dA = torch.exp(dt.unsqueeze(2) * A.to(dtype).t().contiguous())  # (Bt, L, N, Di)
         B_g = _grouped(B).to(dtype).transpose(-1, -2).contiguous()  # (Bt, G, L, N)
         C_g = _grouped(C).to(dtype).transpose(-1, -2).contiguous()
