@@ -42,6 +42,25 @@ def invert_pose(T: np.ndarray) -> np.ndarray:
     return out
 
 
+def pose_root(T: np.ndarray, n: int) -> np.ndarray:
+    """The constant per-step motion ``M`` (4, 4) with ``M^n = T``: the rotation's angle split evenly (scipy).
+
+    With ``R = rot(angle / n)``, ``n`` steps move by ``(I + R + ... + R^(n-1)) t``; that sum is solved for
+    ``t``. Used to spread a motion measured over ``n`` steps back onto the steps.
+    """
+    if n < 1:
+        raise ValueError(f"pose_root: n must be >= 1, got {n}")
+    if n == 1:
+        return np.array(T, dtype=np.float64)
+    R = Rotation.from_rotvec(Rotation.from_matrix(T[:3, :3]).as_rotvec() / n).as_matrix()
+    powers = np.eye(3)
+    total = np.zeros((3, 3))
+    for _ in range(n):
+        total += powers
+        powers = powers @ R
+    return make_pose(R, np.linalg.solve(total, T[:3, 3]))
+
+
 def transform_points(T: np.ndarray, P: np.ndarray) -> np.ndarray:
     """Apply a (4, 4) pose to points (N, 3)."""
     return P @ T[:3, :3].T + T[:3, 3]

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from etsim.config import validate
 from etsim.errors import ConfigError, EtsimError
-from etsim.geometry import invert_pose, transform_points
+from etsim.geometry import invert_pose, pose_root, transform_points
 from etsim.vo.alignment import is_degenerate, ransac_rigid, umeyama
 from etsim.vo.metrics import end_point_drift_pct, path_length
 from etsim.vo.odometry import FeatureOdometry, OdometryConfig
@@ -297,3 +297,38 @@ def test_keyframe_is_renewed_after_keyframe_steps():
         vo.update(*_observe(rng, X, T_wc))
         ages.append(vo.state.key_age)
     assert ages == [0, 1, 2, 3, 4, 0, 1, 2, 3, 4, 0, 1]
+
+
+def test_pose_root_composes_back_to_the_motion():
+    rng = np.random.default_rng(8)
+    R, t = _random_transform(rng)
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = R, t
+    for n in (1, 2, 6, 48):
+        M = pose_root(T, n)
+        np.testing.assert_allclose(np.linalg.matrix_power(M, n), T, atol=1e-10)
+        angle = np.linalg.norm(Rotation.from_matrix(M[:3, :3]).as_rotvec())
+        assert angle == pytest.approx(np.linalg.norm(Rotation.from_matrix(R).as_rotvec()) / n, rel=1e-9)
+
+
+def test_velocity_after_a_gap_is_the_gap_motion_per_step():
+    """A fit after steps without features sets the velocity to the motion since the last fit over those
+    steps (it used to take the whole gap's prediction error, here six steps of motion against a prediction
+    of standing still, as one step's motion)."""
+    rng = np.random.default_rng(9)
+    X = _room_points(rng, 3000)
+    gt = _camera_path(10)
+    vo = FeatureOdometry(gt[0], OdometryConfig(), seed=0)
+    empty = (np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros(0, dtype=bool))
+    vo.update(*_observe(rng, X, gt[0]))
+    for _ in range(1, 6):  # five steps with nothing: predicted standing still (no fit yet)
+        assert not vo.update(*empty).ok
+    fitted = vo.update(*_observe(rng, X, gt[6]))
+    assert fitted.ok
+    np.testing.assert_allclose(fitted.T_wc, gt[6], atol=1e-9)
+    predicted = vo.update(*empty)
+    expected = gt[6] @ pose_root(invert_pose(gt[0]) @ gt[6], 6)
+    np.testing.assert_allclose(predicted.T_wc, expected, atol=1e-9)
+    step = invert_pose(gt[6]) @ predicted.T_wc  # about one step of the path, not six
+    true_step = invert_pose(gt[6]) @ gt[7]
+    assert np.linalg.norm(step[:3, 3] - true_step[:3, 3]) < 0.1 * np.linalg.norm(true_step[:3, 3])

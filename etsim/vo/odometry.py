@@ -17,7 +17,7 @@ from scipy.spatial.transform import Rotation
 
 from etsim.config import StrictModel
 from etsim.errors import EtsimError
-from etsim.geometry import invert_pose, make_pose
+from etsim.geometry import invert_pose, make_pose, pose_root
 from etsim.vo.alignment import ransac_rigid
 from etsim.vo.checks import as_poses, bad_indices
 
@@ -72,7 +72,9 @@ class OdometryState:
     """Everything :class:`FeatureOdometry` carries between steps (inspectable, copyable, comparable).
 
     ``T_wc`` (4, 4) is the latest estimate and ``T_prev_cur`` (4, 4) the per-step motion of the
-    constant-velocity fallback. The reference step (keyframe) has pose ``key_T_wc``, valid features
+    constant-velocity fallback: the motion between the last two fitted steps, spread evenly over the
+    steps between them, ``fit_T_wc`` being the last fitted pose and ``fit_age`` the steps since. The
+    reference step (keyframe) has pose ``key_T_wc``, valid features
     ``key_ids`` (K,) sorted and ``key_xyz`` (K, 3) in its camera frame (None before the first update),
     and was taken ``key_age`` steps ago.
     """
@@ -83,6 +85,8 @@ class OdometryState:
     key_ids: np.ndarray | None
     key_xyz: np.ndarray | None
     key_age: int
+    fit_T_wc: np.ndarray
+    fit_age: int
 
 
 #: Where feature errors come from, first in every message.
@@ -122,8 +126,10 @@ class FeatureOdometry:
     the step whose pose is given. Every later update fits the motion from the reference step (the
     keyframe, see :class:`OdometryConfig`; with ``keyframe_steps=1`` the previous step) to this one and
     composes it with the reference's pose. When fewer than ``min_inliers`` features agree (no features,
-    no common ids, a degenerate or failed fit) it repeats the last per-step motion (constant velocity,
-    identity before any fit), reports ok=False and makes this step the reference, unless the step had
+    no common ids, a degenerate or failed fit) it repeats the per-step motion (constant velocity: the
+    motion between the last two fitted poses divided evenly among the steps between them, so a fit after
+    a gap does not put the gap's prediction error into one step's velocity; identity before any fit),
+    reports ok=False and makes this step the reference, unless the step had
     no valid feature at all: then the reference stays, so that the next step with features is fitted
     against it (a tracker that skips steps, or one that sends nothing until its first refinement, costs
     only the prediction of those steps). Updates are assumed equally spaced in time (one tracking step).
@@ -136,7 +142,14 @@ class FeatureOdometry:
         self.rng = np.random.default_rng(seed)
         T0 = as_poses(np.asarray(T_wc0)[None], "FeatureOdometry: T_wc0")[0].copy()
         self.state = OdometryState(
-            T_wc=T0, T_prev_cur=np.eye(4), key_T_wc=T0, key_ids=None, key_xyz=None, key_age=0
+            T_wc=T0,
+            T_prev_cur=np.eye(4),
+            key_T_wc=T0,
+            key_ids=None,
+            key_xyz=None,
+            key_age=0,
+            fit_T_wc=T0,
+            fit_age=0,
         )
 
     def update(self, ids: np.ndarray, xyz_cam: np.ndarray, valid: np.ndarray) -> OdometryStep:
@@ -152,15 +165,17 @@ class FeatureOdometry:
             return OdometryStep(s.T_wc.copy(), 0, 0, True)
         if cur_ids.size == 0:  # nothing to fit or to refer to: predict, keep the reference
             T_wc = _rigid(s.T_wc @ s.T_prev_cur)
-            self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1)
+            self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1, fit_age=s.fit_age + 1)
             return OdometryStep(T_wc.copy(), 0, 0, False)
         _, i_key, i_cur = np.intersect1d(s.key_ids, cur_ids, assume_unique=True, return_indices=True)
         fit = ransac_rigid(
             cur_xyz[i_cur], s.key_xyz[i_key], self.rng, cfg.threshold_m, cfg.iterations, cfg.min_inliers
         )
-        if fit.ok:
+        fit_T_wc, fit_age = s.fit_T_wc, s.fit_age + 1
+        if fit.ok:  # the velocity spans the steps since the last fit, not the last predicted one
             T_wc = _rigid(s.key_T_wc @ make_pose(fit.R, fit.t))
-            velocity = _rigid(invert_pose(s.T_wc) @ T_wc)
+            velocity = _rigid(pose_root(invert_pose(s.fit_T_wc) @ T_wc, fit_age))
+            fit_T_wc, fit_age = T_wc, 0
         else:
             T_wc, velocity = _rigid(s.T_wc @ s.T_prev_cur), s.T_prev_cur
         age = s.key_age + 1
@@ -169,9 +184,11 @@ class FeatureOdometry:
             or age >= cfg.keyframe_steps
             or fit.n_inliers < cfg.keyframe_min_overlap * s.key_ids.size
         ):
-            self.state = OdometryState(T_wc, velocity, T_wc, cur_ids, cur_xyz, 0)
+            self.state = OdometryState(T_wc, velocity, T_wc, cur_ids, cur_xyz, 0, fit_T_wc, fit_age)
         else:
-            self.state = replace(s, T_wc=T_wc, T_prev_cur=velocity, key_age=age)
+            self.state = replace(
+                s, T_wc=T_wc, T_prev_cur=velocity, key_age=age, fit_T_wc=fit_T_wc, fit_age=fit_age
+            )
         return OdometryStep(T_wc.copy(), int(i_cur.size), fit.n_inliers, fit.ok)
 
 
