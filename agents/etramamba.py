@@ -29,6 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+import numba
 import numpy as np
 import torch
 
@@ -86,12 +87,8 @@ class EventImage:
 
     def update(self, tensor: np.ndarray, dt: float) -> None:
         """Add one step's SBT-Max tensor (2 B, H, W) covering ``dt`` seconds."""
-        on = np.count_nonzero(tensor[1::2], axis=0)
-        off = np.count_nonzero(tensor[0::2], axis=0)
         decay = math.exp(-self.cutoff_rad_s * dt)
-        self._log = (
-            self._mean + (self._log - self._mean) * decay + self.contrast[0] * on - self.contrast[1] * off
-        )
+        _integrate(self._log, np.ascontiguousarray(tensor), self._mean, decay, *self.contrast)
 
     def gray(self) -> np.ndarray:
         """The current estimate as linear gray (H, W) float32 in [0, 1] (lin-log inverted)."""
@@ -100,6 +97,25 @@ class EventImage:
             self._log > knee_log, np.exp(np.minimum(self._log, 50.0)), self._log * self.knee_dn / knee_log
         )
         return np.clip(dn / 255.0, 0.0, 1.0).astype(np.float32)
+
+
+@numba.njit(cache=True)
+def _integrate(log: np.ndarray, tensor: np.ndarray, mean: float, decay: float, c_on: float, c_off: float):
+    """:meth:`EventImage.update` in place, one pass per row (numpy's took 0.8 ms a step at 346 x 260)."""
+    channels, H, W = tensor.shape
+    on = np.zeros(W, np.int64)
+    off = np.zeros(W, np.int64)
+    for y in range(H):
+        on[:] = 0
+        off[:] = 0
+        for c in range(channels):
+            counts = on if c % 2 else off  # SBT-Max interleaves OFF (even) and ON (odd) bins
+            row = tensor[c, y]
+            for x in range(W):
+                counts[x] += row[x] != 0
+        out = log[y]
+        for x in range(W):
+            out[x] = mean + (out[x] - mean) * decay + c_on * on[x] - c_off * off[x]
 
 
 @dataclass

@@ -108,6 +108,29 @@ def test_events_from_sbt_inverts_sbt_max():
     assert np.all(np.diff(back["t"]) >= 0) and len(back) == np.count_nonzero(tensor)
 
 
+def test_event_image_adds_each_cells_contrast_and_decays_to_the_mean():
+    """A flat frame plus one step: a pixel gains c_on per ON cell and loses c_off per OFF cell of the SBT-Max
+    tensor (counted by hand below), and a step of dt decays the rest towards the frame's mean."""
+    t0, t1, H, W = 0, 5000, 20, 30
+    # pixel (x 7, y 5): ON events in two of the five bins and one OFF event; pixel (x 2, y 3): one OFF
+    events = make_events(
+        np.array([7, 2, 7, 7]),
+        np.array([5, 3, 5, 5]),
+        np.array([100, 300, 2100, 4100]),
+        np.array([True, False, True, False]),
+    )
+    image = etramamba_agent.EventImage(np.full((H, W), 0.5, np.float32), (0.2, 0.25), 10.0, 20.0)
+    flat = image._log.copy()
+    image.update(sbt_max(events, t0, t1, H, W), 1 / 240)
+    change = image._log - flat
+    expected = np.zeros((H, W))
+    expected[5, 7], expected[3, 2] = 2 * 0.2 - 0.25, -0.25
+    np.testing.assert_allclose(change, expected, atol=1e-12)
+    # an empty step: what differs from the mean decays by exp(-cutoff dt)
+    image.update(np.zeros((10, H, W), np.float32), 0.05)
+    np.testing.assert_allclose(image._log - flat, expected * np.exp(-10.0 * 0.05), atol=1e-12)
+
+
 @pytest.mark.parametrize("env_id", list(etsim.ENV_IDS))
 def test_etramamba_agent_actions_pass_the_env_checks_with_unique_stable_ids(env_id, checkpoints):
     stereo = etsim.ENV_IDS[env_id]
