@@ -141,18 +141,18 @@ class ETraMambaAgent(Agent):
         checkpoint: a model file of ``etsim train``; None: the shipped small one for the env's mode.
         max_features: the env's feature slots M.
         n_queries: features tracked at most (at most ``max_features``). The model's cost grows with it:
-            24 points run at about 15 ms per step (agent alone, open loop, 2 threads) with the small
-            model at 240 Hz on the 2-core CPU (benchmarks/env.py), enough for the VO's 8-inlier
-            minimum after losses.
+            24 points run at about 18 ms per step (agent alone, open loop, 2 threads) with the shipped
+            small model at 240 Hz on the 2-core CPU (benchmarks/env.py; 14 ms with the stage-4
+            weights, which do not re-read patches), enough for the VO's 8-inlier minimum after losses.
         redetect_below: re-detect when fewer than this share of ``n_queries`` are alive.
         min_confidence: a refined feature under this confidence is lost.
         min_distance_px: least distance between two features (corner detection).
         border_px: features start this far inside the image and are lost closer than ``1`` px to its edge.
         max_groups: tracker instances at most. Each runs its own windows (plus warm-up windows at its
-            start), so a second one costs most of a first: in `office` (open loop, 2 s, 2 threads)
-            14.8 ms per step with 2, 10.5 with 1. With 1, a re-detection restarts the one tracker on
-            the survivors and new corners, and for the ``w/2 - 1`` steps before its first refinement
-            no feature is valid; with 2 the older group's features cover those steps.
+            start), so a second one costs most of a first: in `office` (open loop, 2 s, 2 threads,
+            stage-4 weights) 14.8 ms per step with 2, 10.5 with 1. With 1, a re-detection restarts the
+            one tracker on the survivors and new corners, and for the ``w/2 - 1`` steps before its first
+            refinement no feature is valid; with 2 the older group's features cover those steps.
         max_depth_m: a feature farther than this is unusable.
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.

@@ -82,7 +82,7 @@ TRAIN_BATCH, TRAIN_POINTS, TRAIN_WINDOW = 16, 16, 12
 SMALL_TARGET_MS, PAPER_TARGET_MS = 5.0, 2.1  # per tracking step, 20 points, window 12
 
 
-def variant(name: str, backbone: str, **update: int) -> ModelConfig:
+def variant(name: str, backbone: str, **update: int | bool) -> ModelConfig:
     """Preset ``name`` with the given backbone (and other fields); refuses a temporal encoding."""
     cfg = load_model_config(name).model_copy(update={"backbone": backbone, **update})
     if cfg.temporal_encoding:
@@ -184,13 +184,13 @@ def bench_latency(name: str, device: torch.device, args: argparse.Namespace) -> 
     models = {}
     for backbone in BACKBONES:
         torch.manual_seed(0)
-        models[backbone] = ETraMamba(variant(name, backbone)).to(device).eval()
+        models[backbone] = ETraMamba(variant(name, backbone, resample=args.resample)).to(device).eval()
     rows = []
     gen = torch.Generator(device=device).manual_seed(0)
     for n in points:
         for w in windows:
             inp, _ = window_inputs(synthetic_batch(models["mamba"].cfg, 1, w, n, device, gen), device)
-            row = {"config": name, "points": n, "window": w, "stride": w // 2}
+            row = {"config": name, "resample": args.resample, "points": n, "window": w, "stride": w // 2}
             for backbone, model in models.items():
                 try:
                     with torch.inference_mode():
@@ -355,7 +355,8 @@ def print_tables(record: dict) -> None:
     """The short human-readable summary of ``record``."""
     print(
         f"\nlatency per tracking step = one window forward / stride (w / 2); device {record['device']}, "
-        f"{record['machine']['torch_threads']} torch threads, scan backend {record['scan_backend']}"
+        f"{record['machine']['torch_threads']} torch threads, scan backend {record['scan_backend']}, "
+        f"patches re-read every iteration (resample): {any(r['resample'] for r in record['latency'])}"
     )
     for note in record["warnings"]:
         print(f"  WARNING: {note}")
@@ -428,6 +429,12 @@ def main() -> None:
         type=int,
         help="torch and numba CPU threads (default: their choice; --quick: 1, so a smoke run "
         "does not stall on a busy machine)",
+    )
+    parser.add_argument(
+        "--resample",
+        action="store_true",
+        help="latency with the patches re-read at every iteration's estimates (resample: true, as the "
+        "shipped small_mono checkpoint runs)",
     )
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     args = parser.parse_args()

@@ -82,11 +82,14 @@ def test_resume_after_a_kill_is_exact(ci_dataset, tmp_path):
 
 
 def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset, tmp_path):
-    """Stage 2: whole sequences through the tracker's schedule, from a stage-1 model's weights."""
+    """Stage 2 (and 5): whole sequences through the tracker's schedule, from a stage-1 model's weights,
+    with the model config's warmup and resample set by the training config."""
     train(_config(tmp_path, ci_dataset, epochs=1), tmp_path / "windows")
     start = _weights(tmp_path / "windows" / "model.pt")
     init = str(tmp_path / "windows" / "model.pt")
-    cfg = _config(tmp_path, ci_dataset, unroll=True, unroll_steps=12, warmup=True, init_from=init)
+    cfg = _config(
+        tmp_path, ci_dataset, unroll=True, unroll_steps=12, warmup=True, resample=True, init_from=init
+    )
     one = tmp_path / "one"
     train(cfg, one, stop_after=1)  # one AdamW step moves no weight by more than about lr
     after = _weights(one / "last.pt")
@@ -98,7 +101,8 @@ def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset,
     train(cfg, killed, resume=True)
     a, b = _weights(full / "last.pt"), _weights(killed / "last.pt")
     assert all(torch.equal(a[k], b[k]) for k in a)
-    assert load_checkpoint(full / "model.pt")["model_config"]["warmup"] is True  # the run's schedule
+    run_model = load_checkpoint(full / "model.pt")["model_config"]
+    assert run_model["warmup"] is True and run_model["resample"] is True  # the run's overrides
     other = {**TINY_MODEL, "d_model": 8}
     (tmp_path / "other.yaml").write_text(yaml.safe_dump(other))
     with pytest.raises(EtsimError, match="init_from weights do not fit this run's model"):

@@ -18,6 +18,7 @@ PRESETS = (
     "small_mono_medium",
     "small_stereo_medium",
     "small_mono_medium_long",
+    "small_mono_resample",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
@@ -59,6 +60,11 @@ class TrainConfig(StrictModel):
         None,
         description="set the model config's warmup for this run (stage 2 turns the warm-up windows on); "
         "None: the model config's",
+    )
+    resample: bool | None = pydantic.Field(
+        None,
+        description="set the model config's resample for this run (stage 5 re-reads the patches at every "
+        "iteration's estimates); None: the model config's",
     )
     init_from: str | None = pydantic.Field(
         None, description="a model.pt whose weights start the run (same model config), e.g. a windows run"

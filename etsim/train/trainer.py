@@ -142,8 +142,8 @@ def train(
         )
     torch.manual_seed(cfg.seed)
     model_cfg = load_model_config(cfg.model)
-    if cfg.warmup is not None:
-        model_cfg = model_cfg.model_copy(update={"warmup": cfg.warmup})
+    overrides = {key: getattr(cfg, key) for key in ("warmup", "resample") if getattr(cfg, key) is not None}
+    model_cfg = model_cfg.model_copy(update=overrides)
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
     spec = WindowSpec(

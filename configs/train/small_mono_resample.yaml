@@ -1,0 +1,21 @@
+# Stage 5 of the shipped small mono model (checkpoints/small_mono): the stage-4 weights
+# (checkpoints/small_mono_stage4, from configs/train/small_mono_medium_long.yaml) trained 16 epochs more on
+# the same 64 scenes of `medium`, unrolled with the warm-up windows, with the patches re-read at every
+# iteration's estimates (resample: true; it has no weights of its own), so the second iteration sees
+# patches centred on the first one's estimate. Stage 4's weights run so at inference only already tracked
+# small's test split better (FA_5px 0.535 -> 0.550, streamed 0.275 -> 0.423). Validation: medium's last
+# 3 scenes, tracked whole.
+model: small_mono
+resample: true
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono_stage4/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+epochs: 16
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5
