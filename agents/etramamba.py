@@ -100,7 +100,9 @@ class EventImage:
 
 
 @numba.njit(cache=True)
-def _integrate(log: np.ndarray, tensor: np.ndarray, mean: float, decay: float, c_on: float, c_off: float):
+def _integrate(
+    log: np.ndarray, tensor: np.ndarray, mean: float, decay: float, c_on: float, c_off: float
+) -> None:
     """:meth:`EventImage.update` in place, one pass per row (numpy's took 0.8 ms a step at 346 x 260)."""
     channels, H, W = tensor.shape
     on = np.zeros(W, np.int64)
