@@ -17,8 +17,9 @@ the env gives no later gray frame. At most ``max_groups`` run: a new group beyon
 alive features of the smallest one (same ids) and that one stops.
 
 A feature is sent as valid at its group's first step (the query itself, 3D from the depth map or the
-stereo match) and from the group's first refinement on (``w/2`` steps later); in between the tracker
-only holds the queries' positions, which would tell the VO that nothing moved. A stereo tracker needs
+stereo match) and from the group's first refinement on (the next step with the model's warm-up windows,
+else ``w/2 - 1`` steps later); in between the tracker only holds the queries' positions, which would
+tell the VO that nothing moved. A stereo tracker needs
 events to match the queries, so the first group starts at the first step, not at reset.
 """
 
@@ -132,8 +133,8 @@ class _Group:
 
     @property
     def refined(self) -> bool:
-        """Whether the tracker's first window has run (``stride`` steps including the queries')."""
-        return self.steps + 1 >= self.tracker.stride
+        """Whether the tracker's first window has run (:attr:`LearnedTracker.refined`)."""
+        return self.tracker.refined
 
 
 class ETraMambaAgent(Agent):
@@ -153,8 +154,8 @@ class ETraMambaAgent(Agent):
         max_groups: tracker instances at most. Each runs its own windows (plus warm-up windows at its
             start), so a second one costs most of a first: in `office` (open loop, 2 s, 2 threads,
             stage-4 weights) 14.8 ms per step with 2, 10.5 with 1. With 1, a re-detection restarts the
-            one tracker on the survivors and new corners, and for the ``w/2 - 1`` steps before its first
-            refinement no feature is valid; with 2 the older group's features cover those steps.
+            one tracker on the survivors and new corners, and until its first refinement (without warm-up
+            windows ``w/2 - 1`` steps) no feature is valid; with 2 the older group's features cover those.
         max_depth_m: a feature farther than this is unusable.
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.

@@ -52,14 +52,18 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 @pytest.fixture(scope="module")
 def checkpoints(tmp_path_factory):
-    """Random-weight tiny checkpoints, mono+depth and stereo."""
+    """Random-weight tiny checkpoints, mono+depth and stereo (and mono+depth with the warm-up windows)."""
     folder = tmp_path_factory.mktemp("ckpt")
     paths = {}
-    for mode in ("mono_depth", "stereo"):
+    for name, mode, warmup in [
+        ("mono_depth", "mono_depth", False),
+        ("stereo", "stereo", False),
+        ("warmup", "mono_depth", True),
+    ]:
         torch.manual_seed(0)
-        cfg = ModelConfig(mode=mode, **TINY)
+        cfg = ModelConfig(mode=mode, warmup=warmup, **TINY)
         payload = {"model": ETraMamba(cfg).state_dict(), "model_config": cfg.model_dump(mode="json")}
-        paths[mode] = save_checkpoint(folder / f"{mode}.pt", payload)
+        paths[name] = save_checkpoint(folder / f"{name}.pt", payload)
     return paths
 
 
@@ -143,6 +147,14 @@ def test_etramamba_agent_actions_pass_the_env_checks_with_unique_stable_ids(env_
     assert len(per_step[first]) >= 10 and per_step[first + 1] == set()
     assert per_step[first + 2] and per_step[first + 2] <= per_step[first]
     assert all(np.isfinite(a["points"]).all() for a in actions)
+
+
+def test_features_are_sent_from_the_first_warmup_refinement(checkpoints):
+    """With the warm-up windows the tracker refines [0, 2) at step 1: the features are valid from there on,
+    not only from the first full partial window (step 2 here, w/2 - 1)."""
+    agent = ETraMambaAgent(checkpoints["warmup"], max_features=64, n_queries=20, min_confidence=0.0)
+    per_step = _check_ids(_actions("etsim/EventVO-v0", agent, 0.05))
+    assert len(per_step[0]) >= 10 and per_step[1] == per_step[0] and per_step[2] == per_step[0]
 
 
 def test_lost_features_are_redetected_with_new_ids(checkpoints):

@@ -294,8 +294,10 @@ def test_preset_lists_match_the_bundled_configs(kind, module):
     assert set(presets) == {p.stem for p in (data_dir("configs") / kind).glob("*.yaml")}
 
 
-@pytest.mark.parametrize("dx, dy", [(0, 0), (4, -2), (-6, 6)])
-def test_shift_correlation_peaks_where_the_structure_moved(dx, dy):
+@pytest.mark.parametrize(
+    "dx, dy, pool", [(0, 0, 2), (4, -2, 2), (-6, 6, 2), (2, -1, 1), (-3, 3, 1), (6, -3, 3), (-9, 9, 3)]
+)
+def test_shift_correlation_peaks_where_the_structure_moved(dx, dy, pool):
     """A random texture moved by (dx, dy) px between two steps peaks at (dx, dy) / pool cells."""
     from etsim.models.tokens import shift_correlation
 
@@ -303,7 +305,13 @@ def test_shift_correlation_peaks_where_the_structure_moved(dx, dy):
     patches = torch.zeros(1, 2, 1, 2, 31, 31)
     patches[0, 0, 0] = texture[:, 14:45, 14:45]
     patches[0, 1, 0] = texture[:, 14 - dy : 45 - dy, 14 - dx : 45 - dx]  # content at p moves to p + (dx, dy)
-    corr = shift_correlation(patches, radius=3, pool=2).reshape(2, 7, 7)
+    corr = shift_correlation(patches, radius=3, pool=pool).reshape(2, 7, 7)
     iy, ix = divmod(int(corr[1].argmax()), 7)
-    assert (ix - 3, iy - 3) == (dx // 2, dy // 2)
+    assert (ix - 3, iy - 3) == (dx // pool, dy // pool)
     assert abs(float(corr[0, 3, 3]) - 1.0) < 0.05  # step 0 against itself: its own energy at no shift
+
+
+@pytest.mark.parametrize(("radius", "pool"), [(4, 4), (0, 1), (16, 1)])
+def test_shift_scales_without_overlap_are_refused(radius, pool):
+    with pytest.raises(ValueError, match=rf"shift correlation \(radius {radius}, pool {pool}\) needs"):
+        ModelConfig(shift_radius=3, extra_shifts=((radius, pool),))

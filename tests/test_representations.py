@@ -11,6 +11,7 @@ from etsim.events.representations import (
     event_frame,
     event_frame_bgr,
     event_frame_gray,
+    merge_sbt_max,
     polarity_count_stack,
     represent,
     sbt_max,
@@ -166,6 +167,17 @@ def test_sbt_max_and_voxel_match_reference_loops():
     )
     inside = ((events["t"] >= t0) & (events["t"] < t1)).sum()
     assert polarity_count_stack(events, t0, t1, H, W).sum() == inside
+
+
+@pytest.mark.parametrize("s", [2, 3])
+def test_merged_sbt_max_is_the_sbt_max_of_the_whole_span(s):
+    """s windows of 1000 us merged = sbt_max over their span, but for events at an inner window's start."""
+    events = random_events(400, 1000 * s, seed=s)
+    events = events[events["t"] % 1000 != 0]  # an event at a window's start is stored as 0 (empty)
+    parts = np.stack([sbt_max(events, 1000 * i, 1000 * (i + 1), H, W) for i in range(s)])
+    merged = merge_sbt_max(parts)
+    np.testing.assert_allclose(merged, sbt_max(events, 0, 1000 * s, H, W), rtol=0, atol=1e-6)
+    assert (merged > 0).sum() < (parts > 0).sum()  # a cell keeps one event of the s it may have had
 
 
 def test_empty_window_gives_zeros():

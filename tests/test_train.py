@@ -109,6 +109,45 @@ def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset,
         train(cfg.model_copy(update={"model": str(tmp_path / "other.yaml")}), tmp_path / "bad")
 
 
+def test_init_from_adds_shift_correlations_without_changing_the_outputs(tmp_path):
+    """A checkpoint without ``extra_shifts`` starts a model with them: the widened correlation layer gives
+    the checkpoint's outputs on any window; shift correlations that are not an extension are refused."""
+    from etsim.models.config import ModelConfig
+    from etsim.models.etramamba import ETraMamba, WindowInputs
+    from etsim.train.checkpoint import save_checkpoint
+    from etsim.train.trainer import _initial_weights
+
+    torch.manual_seed(0)
+    base_cfg = ModelConfig(**{**TINY_MODEL, "shift_radius": 2})
+    base = ETraMamba(base_cfg).eval()
+    path = save_checkpoint(
+        tmp_path / "base.pt", {"model": base.state_dict(), "model_config": base_cfg.model_dump(mode="json")}
+    )
+    wide = ETraMamba(base_cfg.model_copy(update={"extra_shifts": ((1, 1), (2, 3))})).eval()
+    wide.load_state_dict(_initial_weights(path, wide))
+    g = torch.Generator().manual_seed(1)
+    B, T, N, H, W = 1, 4, 3, 40, 48
+    queries = torch.rand(B, N, 2, generator=g) * 20 + 10
+    inp = WindowInputs(
+        events=torch.rand(B, T, 10, H, W, generator=g),
+        ref_gray=torch.rand(B, 1, H, W, generator=g),
+        queries=queries,
+        xy=queries[:, None] + torch.randn(B, T, N, 2, generator=g),
+        intrinsics=torch.tensor([[[50.0, 0, 24], [0, 50.0, 20], [0, 0, 1]]]),
+        events_right=torch.rand(B, T, 10, H, W, generator=g),
+        disparity=torch.full((B, T, N), 3.0),
+        baseline=torch.full((B,), 0.1),
+    )
+    with torch.no_grad():
+        a, b = base(inp)[-1], wide(inp)[-1]
+    assert wide.corr_mlp[0].weight.shape[1] == base.corr_mlp[0].weight.shape[1] + 9 + 25
+    torch.testing.assert_close(b.xy, a.xy, rtol=0, atol=0)
+    torch.testing.assert_close(b.disparity, a.disparity, rtol=0, atol=0)
+    other = ETraMamba(base_cfg.model_copy(update={"shift_radius": 1, "extra_shifts": ((2, 2),)}))
+    with pytest.raises(EtsimError, match=r"shift correlations \[\(2, 2\)\] are not the first"):
+        _initial_weights(path, other)
+
+
 def test_resume_needs_a_run(ci_dataset, tmp_path):
     with pytest.raises(EtsimError, match="nothing to resume"):
         train(_config(tmp_path, ci_dataset), tmp_path / "none", resume=True)

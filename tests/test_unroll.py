@@ -12,7 +12,14 @@ from etsim.events.types import make_events
 from etsim.models.config import ModelConfig
 from etsim.models.etramamba import Prediction, backproject
 from etsim.train.unroll import unroll, validate_sequences
-from etsim.train.windows import TrainWindows, Window, WindowSpec, extrapolate_half, window_schedule
+from etsim.train.windows import (
+    TrainSequences,
+    TrainWindows,
+    Window,
+    WindowSpec,
+    extrapolate_half,
+    window_schedule,
+)
 
 H, W, N, T = 40, 50, 3, 27
 K = np.array([[40.0, 0, (W - 1) / 2], [0, 40.0, (H - 1) / 2], [0, 0, 1]])
@@ -162,3 +169,38 @@ def test_single_windows_follow_the_same_schedule(ci_dataset):
     second = ds[1]  # [0, 4): steps 0, 1 known (noise 0), 2, 3 on the line through them
     truth = second["trajs_2d"].double().numpy()
     np.testing.assert_allclose(second["xy_init"].numpy(), extrapolate_half(truth[:2], 4), atol=1e-4)
+
+
+def test_strided_sequences_are_a_faster_camera_of_the_same_recording(ci_dataset):
+    """At stride 2 an item is every 2nd step, its events the SBT-Max of the raw events over both steps."""
+    import json
+
+    from etsim.eval.tracking_eval import load_sequence
+    from etsim.events.representations import sbt_max
+    from etsim.events.types import to_us
+
+    spec = WindowSpec(12, 4, init_noise_px=0.0, warmup=True)
+    ds = TrainSequences(
+        ci_dataset, "train", spec, stereo=False, augment=False, progress=False, strides=(1, 2)
+    )
+    n = len(ds.sequences)
+    T = ds.sequences[0]["timestamps"].shape[0]
+    assert [entry[2:] for entry in ds.index if entry[0] == 0] == [(T, 1), (-(-T // 2), 2)]
+    plain, fast = ds[0], ds[n]
+    np.testing.assert_array_equal(fast["trajs_2d"].numpy(), plain["trajs_2d"].numpy()[::2])
+    np.testing.assert_array_equal(fast["depth"].numpy(), plain["depth"].numpy()[::2])
+    np.testing.assert_array_equal(fast["events"][0].numpy(), plain["events"][0].numpy())  # its own window
+    entry = next(
+        e
+        for e in json.loads((ci_dataset / "manifest.json").read_text())["sequences"]
+        if e["id"] == ds.sequences[0]["id"]
+    )
+    seq = load_sequence(ci_dataset, entry)
+    t = to_us(seq.timestamps)
+    H, W = seq.sensor.height, seq.sensor.width
+    for k in (1, 3):
+        raw = np.concatenate([seq.events[2 * k - 1], seq.events[2 * k]])
+        truth = sbt_max(raw, int(t[2 * k - 2]), int(t[2 * k]), H, W)
+        merged = fast["events"][k].numpy()
+        assert (truth > 0).sum() > 1000  # the steps have events
+        assert np.isclose(merged, truth, atol=1e-3).mean() > 0.999  # float16 cache; boundary events

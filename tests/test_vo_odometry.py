@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from etsim.config import validate
 from etsim.errors import ConfigError, EtsimError
-from etsim.geometry import invert_pose, pose_root, transform_points
+from etsim.geometry import invert_pose, make_pose, pose_root, transform_points
 from etsim.vo.alignment import is_degenerate, ransac_rigid, umeyama
 from etsim.vo.metrics import end_point_drift_pct, path_length
 from etsim.vo.odometry import FeatureOdometry, OdometryConfig
@@ -284,6 +284,7 @@ def test_config_and_initial_pose_are_checked():
         "min_inliers": 8,
         "keyframe_steps": 48,
         "keyframe_min_overlap": 0.5,
+        "velocity_steps": 12,
     }
 
 
@@ -332,3 +333,27 @@ def test_velocity_after_a_gap_is_the_gap_motion_per_step():
     step = invert_pose(gt[6]) @ predicted.T_wc  # about one step of the path, not six
     true_step = invert_pose(gt[6]) @ gt[7]
     assert np.linalg.norm(step[:3, 3] - true_step[:3, 3]) < 0.1 * np.linalg.norm(true_step[:3, 3])
+
+
+def test_velocity_spans_the_fits_of_velocity_steps():
+    """The fallback velocity is the motion from the oldest fit of the last ``velocity_steps`` steps to the
+    newest, per step: one fit 1 cm off puts all of its error into the velocity over one step, a quarter
+    over four, so the prediction two steps on is about 3 cm off against 1.5 cm."""
+    empty = (np.zeros(0, dtype=int), np.zeros((0, 3)), np.zeros(0, dtype=bool))
+    gt = _camera_path(12)
+    off = make_pose(np.eye(3), np.array([0.01, 0.0, 0.0]))
+    errors = {}
+    for span in (1, 4):
+        rng = np.random.default_rng(10)
+        X = _room_points(rng, 3000)
+        vo = FeatureOdometry(gt[0], OdometryConfig(velocity_steps=span), seed=0)
+        for k in range(8):
+            assert vo.update(*_observe(rng, X, gt[k])).ok
+        fitted = vo.update(*_observe(rng, X, gt[8] @ off))
+        np.testing.assert_allclose(fitted.T_wc, gt[8] @ off, atol=1e-9)
+        velocity = pose_root(invert_pose(gt[8 - span]) @ fitted.T_wc, span)
+        vo.update(*empty)
+        predicted = vo.update(*empty)
+        np.testing.assert_allclose(predicted.T_wc, fitted.T_wc @ velocity @ velocity, atol=1e-9)
+        errors[span] = np.linalg.norm(predicted.T_wc[:3, 3] - gt[10][:3, 3])
+    assert errors[1] == pytest.approx(0.03, abs=0.003) and errors[4] == pytest.approx(0.015, abs=0.003)

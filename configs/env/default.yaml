@@ -19,6 +19,7 @@ odometry:                   # the VO backend's RANSAC (etsim/vo/odometry.py)
   min_inliers: 8
   keyframe_steps: 48        # the reference keyframe is renewed after this many steps
   keyframe_min_overlap: 0.5 # or when fewer of its features are inliers now
+  velocity_steps: 12        # the constant-velocity fallback spans the fits of the last 12 steps
 pilot:
   mode: closed_loop         # closed_loop: steered from the estimated pose; open_loop: the scene's trajectory
   max_speed_m_s: 3.0

@@ -1,5 +1,5 @@
 # Stage 3 of the shipped small mono model (checkpoints/small_mono_stage3; stage 4, from
-# configs/train/small_mono_medium_long.yaml, is checkpoints/small_mono): the stage-2 weights
+# configs/train/small_mono_medium_long.yaml, is checkpoints/small_mono_stage4): the stage-2 weights
 # (checkpoints/small_mono_stage2, from configs/train/small_mono_unrolled.yaml) trained on, unrolled with
 # the warm-up windows as in stage 2, over the 64 training scenes of the `medium` dataset
 # (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Stage 2's

@@ -1,4 +1,4 @@
-# Stage 5 of the shipped small mono model (checkpoints/small_mono): the stage-4 weights
+# Stage 5 of the shipped small mono model (checkpoints/small_mono_stage5): the stage-4 weights
 # (checkpoints/small_mono_stage4, from configs/train/small_mono_medium_long.yaml) trained 16 epochs more on
 # the same 64 scenes of `medium`, unrolled with the warm-up windows, with the patches re-read at every
 # iteration's estimates (resample: true; it has no weights of its own), so the second iteration sees

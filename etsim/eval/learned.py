@@ -119,6 +119,14 @@ class LearnedTracker:
         self._refined = 0  # steps [0, refined) hold refined estimates
         return self._state(0)
 
+    @property
+    def refined(self) -> bool:
+        """Whether a window has run, so ``step`` returns the model's estimates (or their extrapolation).
+
+        With the model config's ``warmup`` from the first step on, else from step w/2 - 1.
+        """
+        return self._refined > 0
+
     def step(
         self,
         events: np.ndarray,

@@ -91,6 +91,25 @@ def sbt_max(events: np.ndarray, t0: int, t1: int, height: int, width: int, bins:
     return out.reshape(2 * bins, height, width)
 
 
+def merge_sbt_max(tensors: np.ndarray) -> np.ndarray:
+    """The SBT-Max (2 B, H, W) of ``s`` consecutive equal windows from their tensors (s, 2 B, H, W).
+
+    The merged window's bin ``b`` spans the windows' bins ``b s .. b s + s - 1`` in time order; a value
+    ``v`` of window ``i`` is the time ``(i + v) / s`` of the merged one, and each cell keeps the maximum,
+    as :func:`sbt_max` of the whole span does. Exact, except for an event exactly at an inner window's
+    start, which that window stores as 0 (empty). Lets training see a camera ``s`` times faster from
+    the same data.
+    """
+    s, C, H, W = tensors.shape
+    bins = C // 2
+    by_bin = tensors.reshape(s, bins, 2, H, W).astype(np.float32)
+    shifted = np.where(
+        by_bin > 0, (by_bin + np.arange(s, dtype=np.float32)[:, None, None, None, None]) / s, 0
+    )
+    in_order = shifted.reshape(s * bins, 2, H, W)  # time order: window 0's bins, window 1's, ...
+    return in_order.reshape(bins, s, 2, H, W).max(axis=1).reshape(C, H, W)
+
+
 def events_from_sbt(tensor: np.ndarray, t0: int, t1: int) -> np.ndarray:
     """The events an SBT-Max tensor (2 B, H, W) of ``[t0, t1)`` keeps, time-sorted: :func:`sbt_max`'s inverse.
 

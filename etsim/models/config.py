@@ -10,7 +10,14 @@ import pydantic
 from etsim.config import StrictModel, load_preset
 
 #: The configurations shipped in ``configs/model/``.
-PRESETS = ("paper_mono", "paper_stereo", "small_mono", "small_stereo", "small_mono_transformer")
+PRESETS = (
+    "paper_mono",
+    "paper_stereo",
+    "small_mono",
+    "small_stereo",
+    "small_mono_transformer",
+    "small_mono_multiscale",
+)
 
 
 class ModelConfig(StrictModel):
@@ -67,6 +74,11 @@ class ModelConfig(StrictModel):
         "shifts up to r pooled cells (etsim.models.tokens.shift_correlation); 0: rho alone, the paper's",
     )
     shift_pool: int = pydantic.Field(2, ge=1, description="pooling of the patches for the shift correlations")
+    extra_shifts: tuple[tuple[int, int], ...] = pydantic.Field(
+        (),
+        description="(radius, pool) of further shift correlations at other scales, each adding its "
+        "(2 radius + 1)^2 inputs after the first's: finer cells for sub-pixel motion, coarser for fast",
+    )
     warmup: bool = pydantic.Field(
         False,
         description="the tracker first refines [0, 2), [0, 4), ... [0, w/2) (etsim.train.windows."
@@ -92,6 +104,13 @@ class ModelConfig(StrictModel):
             raise ValueError(
                 f"d_model {self.d_model} is not divisible by attention_heads {self.attention_heads}"
             )
+        for radius, pool in self.shift_scales:
+            cells = self.patch_size // pool
+            if radius < 1 or pool < 1 or cells - 2 * radius < 1:
+                raise ValueError(
+                    f"shift correlation (radius {radius}, pool {pool}) needs radius, pool >= 1 and overlap "
+                    f"in a {self.patch_size} px patch ({cells} cells: radius at most {(cells - 1) // 2})"
+                )
         lo, hi = self.depth_range_m
         if not 0 < lo < hi:
             raise ValueError(f"depth_range_m must be 0 < lo < hi, got {self.depth_range_m}")
@@ -101,6 +120,11 @@ class ModelConfig(StrictModel):
     def stereo(self) -> bool:
         """Whether the model takes a right camera (else a depth map)."""
         return self.mode == "stereo"
+
+    @property
+    def shift_scales(self) -> list[tuple[int, int]]:
+        """(radius, pool) of every shift correlation the tokens carry, in their input order."""
+        return ([(self.shift_radius, self.shift_pool)] if self.shift_radius else []) + list(self.extra_shifts)
 
     @property
     def input_channels(self) -> int:

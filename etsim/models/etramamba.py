@@ -71,7 +71,7 @@ class ETraMamba(nn.Module):
         self.patch_cnn = PatchCNN(cfg.input_channels, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.ref_cnn = PatchCNN(1, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.affine = AffinePredictor(d, cfg.affine_hidden)
-        corr_in = (3 if cfg.stereo else 4) + (2 * cfg.shift_radius + 1) ** 2 * (cfg.shift_radius > 0)
+        corr_in = (3 if cfg.stereo else 4) + sum((2 * r + 1) ** 2 for r, _ in cfg.shift_scales)
         self.corr_mlp = mlp((corr_in, cfg.corr_hidden, d), final_relu=True)
         self.pos_mlp = mlp((2, cfg.pos_hidden, d), final_relu=False)
         if cfg.stereo:
@@ -152,8 +152,8 @@ class ETraMamba(nn.Module):
         """Patch features (B, T, N, d) at ``xy``, the correlations (B, T, N, 1 [+ shifts]), right features.
 
         rho is the mean over the patch of P_t * P_{t-1} of the left event patches (values in [0, 1]); the
-        first step of the window is compared with itself. With ``shift_radius`` the shift correlations
-        (:func:`~etsim.models.tokens.shift_correlation`) follow it.
+        first step of the window is compared with itself. The shift correlations
+        (:func:`~etsim.models.tokens.shift_correlation`) of ``shift_radius`` and ``extra_shifts`` follow it.
         """
         B, T = xy.shape[:2]
         size = self.cfg.patch_size
@@ -163,8 +163,8 @@ class ETraMamba(nn.Module):
         dims = (-3, -2, -1)
         first = events[:, :1].square().mean(dim=dims)  # step 0 against itself
         rho = torch.cat([first, (events[:, 1:] * events[:, :-1]).mean(dim=dims)], dim=1)[..., None]
-        if self.cfg.shift_radius:
-            rho = torch.cat([rho, shift_correlation(events, self.cfg.shift_radius, self.cfg.shift_pool)], -1)
+        shifts = [shift_correlation(events, radius, pool) for radius, pool in self.cfg.shift_scales]
+        rho = torch.cat([rho, *shifts], dim=-1)
         local = self.patch_cnn(patches)
         local_right = None
         if right is not None:

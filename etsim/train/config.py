@@ -19,6 +19,9 @@ PRESETS = (
     "small_stereo_medium",
     "small_mono_medium_long",
     "small_mono_resample",
+    "small_mono_multiscale",
+    "small_mono_fast",
+    "small_mono_fast_long",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
@@ -56,6 +59,13 @@ class TrainConfig(StrictModel):
     unroll_steps: int = pydantic.Field(
         24, ge=2, description="steps of each unrolled sequence (from its first)"
     )
+    time_strides: tuple[int, ...] = pydantic.Field(
+        (1,),
+        min_length=1,
+        description="unrolled: every training sequence once at each stride s, its every s-th step with the "
+        "events of s steps merged into one (etsim.events.representations.merge_sbt_max): a camera s times "
+        "faster; (1,): as recorded",
+    )
     warmup: bool | None = pydantic.Field(
         None,
         description="set the model config's warmup for this run (stage 2 turns the warm-up windows on); "
@@ -81,6 +91,10 @@ class TrainConfig(StrictModel):
     def _consistent(self) -> TrainConfig:
         if self.lr_min > self.lr:
             raise ValueError(f"lr_min {self.lr_min} is above lr {self.lr}")
+        if any(s < 1 for s in self.time_strides) or len(set(self.time_strides)) < len(self.time_strides):
+            raise ValueError(f"time_strides must be distinct and >= 1, got {list(self.time_strides)}")
+        if self.time_strides != (1,) and not self.unroll:
+            raise ValueError(f"time_strides {list(self.time_strides)} needs unroll: true (whole sequences)")
         return self
 
 

@@ -32,7 +32,7 @@ from etsim.models.etramamba import ETraMamba, WindowInputs
 from etsim.models.loss import Targets, track_loss
 from etsim.models.mamba import param_groups
 from etsim.train.card import model_card
-from etsim.train.checkpoint import load_checkpoint, save_checkpoint
+from etsim.train.checkpoint import load_checkpoint, model_config_of, save_checkpoint
 from etsim.train.config import TrainConfig
 from etsim.train.unroll import batch_to, unrolled_step, validate_sequences
 from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec
@@ -153,7 +153,13 @@ def train(
     common = {"stereo": stereo, "seed": cfg.seed, "progress": dd.main}
     if cfg.unroll:
         train_ds = TrainSequences(
-            root, cfg.split, spec, steps=cfg.unroll_steps, scenes=train_scenes, **common
+            root,
+            cfg.split,
+            spec,
+            steps=cfg.unroll_steps,
+            scenes=train_scenes,
+            strides=cfg.time_strides,
+            **common,
         )
     else:
         train_ds = TrainWindows(root, cfg.split, spec, scenes=train_scenes, **common)
@@ -281,18 +287,36 @@ def _model_payload(model: ETraMamba, model_cfg, cfg: TrainConfig, row: dict) -> 
     }
 
 
+#: The one weight a fine-tune may widen: the correlation MLP's first layer, when shift correlations are added.
+WIDENABLE = "corr_mlp.0.weight"
+
+
 def _initial_weights(path: Path, model: ETraMamba) -> dict:
     """The weights of checkpoint ``path`` to start ``model`` from: the same parameters, name for name.
 
     Configs may differ in what has no weights (``resample``, ``iterations``, ``warmup``): a fine-tune
-    may change how the model runs.
+    may change how the model runs. This run may also add shift correlations after the checkpoint's
+    (``extra_shifts``): their columns of :data:`WIDENABLE` start at zero, so the run starts from exactly
+    the checkpoint's outputs and learns what the new inputs add.
     """
-    weights = load_checkpoint(path).get("model")
+    payload = load_checkpoint(path)
+    weights = payload.get("model")
     if not isinstance(weights, dict):
         raise EtsimError(f"{path}: init_from holds no model weights")
+    theirs = model_config_of(payload, str(path)).shift_scales
+    ours_scales = model.cfg.shift_scales
+    if ours_scales[: len(theirs)] != theirs:
+        raise EtsimError(
+            f"{path}: init_from's shift correlations {theirs} are not the first of this run's {ours_scales}"
+        )
     ours = model.state_dict()
     wrong = sorted(set(ours) ^ set(weights)) or [k for k in ours if ours[k].shape != weights[k].shape]
-    if wrong:
+    if wrong == [WIDENABLE] and len(ours_scales) > len(theirs):
+        weights = dict(weights)
+        old = weights[WIDENABLE]
+        added = old.new_zeros(old.shape[0], ours[WIDENABLE].shape[1] - old.shape[1])
+        weights[WIDENABLE] = torch.cat([old, added], dim=1)
+    elif wrong:
         raise EtsimError(
             f"{path}: init_from weights do not fit this run's model ({len(wrong)} tensors differ, "
             f"e.g. {wrong[0]}): it was trained with another model config"

@@ -35,6 +35,7 @@ from tqdm import tqdm
 
 from etsim.data.torch_dataset import EvdDataset
 from etsim.errors import EtsimError
+from etsim.events.representations import merge_sbt_max
 
 #: Item keys that are per-window tensors (the rest are per-sequence constants).
 WINDOW_KEYS = ("events", "events_right", "depth", "trajs_2d", "trajs_3d_cam", "visibs", "disparity")
@@ -278,6 +279,12 @@ class TrainSequences(_CachedSequences):
     (the unroll makes them, :mod:`etsim.train.unroll`) but with ``disparity_init`` (N,) for stereo: the
     truth at the queries plus ``disparity_noise_px`` of noise, standing in for the tracker's stereo match.
     The same augmentations, drawn the same way; without ``augment`` every point, in order.
+
+    Each sequence is an item once per stride ``s`` of ``strides``: steps ``0, s, 2 s, ...``, each with the
+    events since the previous one merged (:func:`~etsim.events.representations.merge_sbt_max`), the
+    motion of a camera ``s`` times faster. Step 0 keeps its own one-step window (nothing earlier was
+    recorded). Why: the model loses fast points most (README, tracking evaluation), and the generated
+    scenes move slower on the whole than some test scenes.
     """
 
     def __init__(
@@ -292,25 +299,40 @@ class TrainSequences(_CachedSequences):
         seed: int = 0,
         augment: bool = True,
         progress: bool = True,
+        strides: tuple[int, ...] = (1,),
     ):
         super().__init__(root, split, spec, stereo, scenes, seed, augment, progress)
-        for s, item in enumerate(self.sequences):
-            T = item["timestamps"].shape[0]
-            if T < 2:
-                raise EtsimError(f"sequence {item['id']} has {T} steps; unrolling needs at least 2")
-            self.index.append((s, 0, T if steps is None else min(T, steps)))
+        for stride in strides:
+            for s, item in enumerate(self.sequences):
+                T = -(-item["timestamps"].shape[0] // stride)  # steps 0, stride, 2 stride, ...
+                if T < 2:
+                    raise EtsimError(
+                        f"sequence {item['id']} has {T} steps at stride {stride}; unrolling needs at least 2"
+                    )
+                self.index.append((s, 0, T if steps is None else min(T, steps), stride))
 
     def __getitem__(self, i: int) -> dict[str, torch.Tensor]:
-        """Sequence ``i``'s first ``length`` steps, a subset of its points, maybe flipped."""
-        s, _, T = self.index[i]
+        """Sequence ``i``'s first ``length`` steps at its stride, a subset of its points, maybe flipped."""
+        s, _, T, stride = self.index[i]
         seq, rng = self.sequences[s], self._rng(i)
         n_all = seq["trajs_2d"].shape[1]
         pts = self._points(n_all, rng) if self.augment else torch.arange(n_all)  # validation: all, in order
-        out = self._slice(seq, slice(0, T), pts)
+        out = self._slice(seq, slice(0, stride * (T - 1) + 1, stride), pts)
+        if stride > 1:
+            for key in ("events", "events_right") if self.stereo else ("events",):
+                out[key] = _merged_steps(seq[key], stride, T)
         if self.stereo:
             d0 = out["disparity"][0].numpy() + rng.normal(0.0, self.spec.disparity_noise_px, len(pts))
             out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
         return self._augmented(out, rng)
+
+
+def _merged_steps(events: torch.Tensor, stride: int, steps: int) -> torch.Tensor:
+    """Event tensors (steps, C, H, W) of steps ``0, stride, ...``, each merged with the stride - 1 before."""
+    out = [events[0].float()]
+    for k in range(stride, stride * (steps - 1) + 1, stride):
+        out.append(torch.from_numpy(merge_sbt_max(events[k - stride + 1 : k + 1].float().numpy())))
+    return torch.stack(out)
 
 
 class LengthBatches(torch.utils.data.Sampler):

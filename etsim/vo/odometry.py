@@ -42,6 +42,12 @@ class OdometryConfig(StrictModel):
       a 60° view.
     - ``keyframe_min_overlap`` 0.5: the reference is also renewed when fewer than this fraction of its
       features are inliers now (features left the view or were lost), before the fit runs short.
+    - ``velocity_steps`` 12 (50 ms): the constant-velocity fallback is the motion from the oldest fitted
+      pose of the last ``velocity_steps`` steps to the newest, per step. Over one step the two fits'
+      errors become the velocity whole, and every predicted step repeats them; over ``n`` steps 1/n of
+      them, at the cost of lagging an acceleration by about ``n/2`` steps. In `office` (3 closed-loop
+      episodes of 4 s) 12 against 1 took KLT's drift from 5.58 to 4.92 % and kept the E-TraMamba agent
+      on track 2.2x longer; the oracle's fits never fail, so its fallback never runs.
     """
 
     threshold_m: float = Field(0.02, gt=0)
@@ -49,6 +55,7 @@ class OdometryConfig(StrictModel):
     min_inliers: int = Field(8, ge=3)
     keyframe_steps: int = Field(48, ge=1)
     keyframe_min_overlap: float = Field(0.5, ge=0, le=1)
+    velocity_steps: int = Field(12, ge=1)
 
 
 @dataclass(frozen=True)
@@ -72,8 +79,9 @@ class OdometryState:
     """Everything :class:`FeatureOdometry` carries between steps (inspectable, copyable, comparable).
 
     ``T_wc`` (4, 4) is the latest estimate and ``T_prev_cur`` (4, 4) the per-step motion of the
-    constant-velocity fallback: the motion between the last two fitted steps, spread evenly over the
-    steps between them, ``fit_T_wc`` being the last fitted pose and ``fit_age`` the steps since. The
+    constant-velocity fallback: the motion between two fitted steps, spread evenly over the steps
+    between them. ``fits`` holds ``(steps ago, T_wc)`` of the fitted steps it may span, oldest first:
+    those of the last ``velocity_steps`` steps, and always the newest. The
     reference step (keyframe) has pose ``key_T_wc``, valid features
     ``key_ids`` (K,) sorted and ``key_xyz`` (K, 3) in its camera frame (None before the first update),
     and was taken ``key_age`` steps ago.
@@ -85,8 +93,7 @@ class OdometryState:
     key_ids: np.ndarray | None
     key_xyz: np.ndarray | None
     key_age: int
-    fit_T_wc: np.ndarray
-    fit_age: int
+    fits: tuple[tuple[int, np.ndarray], ...]
 
 
 #: Where feature errors come from, first in every message.
@@ -127,8 +134,9 @@ class FeatureOdometry:
     keyframe, see :class:`OdometryConfig`; with ``keyframe_steps=1`` the previous step) to this one and
     composes it with the reference's pose. When fewer than ``min_inliers`` features agree (no features,
     no common ids, a degenerate or failed fit) it repeats the per-step motion (constant velocity: the
-    motion between the last two fitted poses divided evenly among the steps between them, so a fit after
-    a gap does not put the gap's prediction error into one step's velocity; identity before any fit),
+    motion between two fitted poses, the last and the oldest within ``velocity_steps`` or else the one
+    before, divided evenly among the steps between them, so a fit after a gap does not put the gap's
+    prediction error into one step's velocity; identity before any fit),
     reports ok=False and makes this step the reference, unless the step had
     no valid feature at all: then the reference stays, so that the next step with features is fitted
     against it (a tracker that skips steps, or one that sends nothing until its first refinement, costs
@@ -148,8 +156,7 @@ class FeatureOdometry:
             key_ids=None,
             key_xyz=None,
             key_age=0,
-            fit_T_wc=T0,
-            fit_age=0,
+            fits=((0, T0),),
         )
 
     def update(self, ids: np.ndarray, xyz_cam: np.ndarray, valid: np.ndarray) -> OdometryStep:
@@ -163,19 +170,20 @@ class FeatureOdometry:
         if s.key_ids is None:
             self.state = replace(s, key_ids=cur_ids, key_xyz=cur_xyz)
             return OdometryStep(s.T_wc.copy(), 0, 0, True)
+        fits = _aged(s.fits, cfg.velocity_steps)
         if cur_ids.size == 0:  # nothing to fit or to refer to: predict, keep the reference
             T_wc = _rigid(s.T_wc @ s.T_prev_cur)
-            self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1, fit_age=s.fit_age + 1)
+            self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1, fits=fits)
             return OdometryStep(T_wc.copy(), 0, 0, False)
         _, i_key, i_cur = np.intersect1d(s.key_ids, cur_ids, assume_unique=True, return_indices=True)
         fit = ransac_rigid(
             cur_xyz[i_cur], s.key_xyz[i_key], self.rng, cfg.threshold_m, cfg.iterations, cfg.min_inliers
         )
-        fit_T_wc, fit_age = s.fit_T_wc, s.fit_age + 1
-        if fit.ok:  # the velocity spans the steps since the last fit, not the last predicted one
+        if fit.ok:  # the velocity spans fitted steps only, never a predicted one
             T_wc = _rigid(s.key_T_wc @ make_pose(fit.R, fit.t))
-            velocity = _rigid(pose_root(invert_pose(s.fit_T_wc) @ T_wc, fit_age))
-            fit_T_wc, fit_age = T_wc, 0
+            age, T_old = fits[0]
+            velocity = _rigid(pose_root(invert_pose(T_old) @ T_wc, age))
+            fits = (*(f for f in fits if f[0] < cfg.velocity_steps), (0, T_wc))
         else:
             T_wc, velocity = _rigid(s.T_wc @ s.T_prev_cur), s.T_prev_cur
         age = s.key_age + 1
@@ -184,12 +192,16 @@ class FeatureOdometry:
             or age >= cfg.keyframe_steps
             or fit.n_inliers < cfg.keyframe_min_overlap * s.key_ids.size
         ):
-            self.state = OdometryState(T_wc, velocity, T_wc, cur_ids, cur_xyz, 0, fit_T_wc, fit_age)
+            self.state = OdometryState(T_wc, velocity, T_wc, cur_ids, cur_xyz, 0, fits)
         else:
-            self.state = replace(
-                s, T_wc=T_wc, T_prev_cur=velocity, key_age=age, fit_T_wc=fit_T_wc, fit_age=fit_age
-            )
+            self.state = replace(s, T_wc=T_wc, T_prev_cur=velocity, key_age=age, fits=fits)
         return OdometryStep(T_wc.copy(), int(i_cur.size), fit.n_inliers, fit.ok)
+
+
+def _aged(fits: tuple[tuple[int, np.ndarray], ...], span: int) -> tuple[tuple[int, np.ndarray], ...]:
+    """``fits`` one step older: those at most ``span`` steps ago, or else the newest alone."""
+    older = tuple((age + 1, T) for age, T in fits)
+    return tuple(f for f in older if f[0] <= span) or older[-1:]
 
 
 def _rigid(T: np.ndarray) -> np.ndarray:

@@ -1,0 +1,21 @@
+# Stage 7 of the small mono model: the stage-6 weights (checkpoints/small_mono_stage6, from
+# configs/train/small_mono_multiscale.yaml) trained 12 epochs on the 64 scenes of `medium`, every sequence
+# both as recorded and at twice its speed (time_strides: every 2nd step, the events of both steps merged),
+# unrolled with the warm-up windows and resample. Why: on small's test split the stage-6 model loses 25 of
+# the 85 tracks that move over 5 px in their first step at that step (KLT 2), and medium's training
+# tracks move over 5 px per step in 19 % of cases against the test split's 41 %.
+model: small_mono_multiscale
+resample: true
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono_stage6/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+time_strides: [1, 2]
+epochs: 12
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5

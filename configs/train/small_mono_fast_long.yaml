@@ -1,0 +1,21 @@
+# Stage 8 of the small mono model: the stage-7 weights (checkpoints/small_mono_stage7, from
+# configs/train/small_mono_fast.yaml) trained 14 epochs more the same way (every `medium` sequence as
+# recorded and at twice its speed), the learning rate restarted at 1e-4, as stage 4 restarted stage 3.
+# Why: stage 7's 12 epochs took small's test FA_5px 0.586 -> 0.605 with the validation error still falling
+# (2.5 -> 1.96 px), and the closed-loop env's features move 4 px per step (median; 90 %: 5.8), where the
+# model loses most tracks.
+model: small_mono_multiscale
+resample: true
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono_stage7/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+time_strides: [1, 2]
+epochs: 14
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5
