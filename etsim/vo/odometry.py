@@ -47,7 +47,7 @@ class OdometryConfig(StrictModel):
       errors become the velocity whole, and every predicted step repeats them; over ``n`` steps 1/n of
       them, at the cost of lagging an acceleration by about ``n/2`` steps. In `office` (3 closed-loop
       episodes of 4 s) 12 against 1 took KLT's drift from 5.58 to 4.92 % and kept the E-TraMamba agent
-      on track 2.2x longer; the oracle's fits never fail, so its fallback never runs.
+      going 732 steps in all against 275; the oracle's fits never fail, so its fallback never runs.
     """
 
     threshold_m: float = Field(0.02, gt=0)
