@@ -183,7 +183,7 @@ class FeatureOdometry:
             T_wc = _rigid(s.key_T_wc @ make_pose(fit.R, fit.t))
             age, T_old = fits[0]
             velocity = _rigid(pose_root(invert_pose(T_old) @ T_wc, age))
-            fits = (*(f for f in fits if f[0] < cfg.velocity_steps), (0, T_wc))
+            fits = (*fits, (0, T_wc))  # the next update's _aged drops what falls out of the span
         else:
             T_wc, velocity = _rigid(s.T_wc @ s.T_prev_cur), s.T_prev_cur
         age = s.key_age + 1
