@@ -17,10 +17,15 @@ the env gives no later gray frame. At most ``max_groups`` run: a new group beyon
 alive features of the smallest one (same ids) and that one stops.
 
 A feature is sent as valid at its group's first step (the query itself, 3D from the depth map or the
-stereo match) and from the group's first refinement on (the next step with the model's warm-up windows,
-else ``w/2 - 1`` steps later); in between the tracker only holds the queries' positions, which would
-tell the VO that nothing moved. A stereo tracker needs
-events to match the queries, so the first group starts at the first step, not at reset.
+stereo match) and at the steps where one of its group's windows ends (:attr:`LearnedTracker.fresh`): the
+model's own estimates. Between them the tracker holds extrapolations, ``w/2`` steps of motion ahead of
+the evidence, and until the first refinement only the queries' positions, which would tell the VO that
+nothing moved; the VO predicts those steps and fits the next window's estimates against its keyframe.
+In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
+features were 8 px from the truth (median first-sight error), the refined ones' 2 px. A mono+depth
+feature's depth is the step's depth map at the refined pixel (``depth_from="map"``), the sensor the env
+gives: the model's own depth estimate took the same episodes' mean drift from 30 % to 184 %. A stereo
+tracker needs events to match the queries, so the first group starts at the first step, not at reset.
 """
 
 from __future__ import annotations
@@ -54,8 +59,10 @@ DEFAULT_CHECKPOINTS = {
     True: CHECKPOINT_DIR / "small_stereo" / "model.pt",
 }
 TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo"}
-#: Features the agent tracks by default (the paper tracks 20 points per sequence).
-DEFAULT_QUERIES = 24
+#: Features the agent tracks by default (the paper tracks 20 points per sequence). In `office` (6 closed-loop
+#: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
+#: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
+DEFAULT_QUERIES = 32
 
 
 def default_checkpoint(stereo: bool) -> Path:
@@ -146,7 +153,8 @@ class ETraMambaAgent(Agent):
         n_queries: features tracked at most (at most ``max_features``). The model's cost grows with it:
             24 points run at about 18 ms per step (agent alone, open loop, 2 threads) with the shipped
             small model at 240 Hz on the 2-core CPU (benchmarks/env.py; 14 ms with the stage-4
-            weights, which do not re-read patches), enough for the VO's 8-inlier minimum after losses.
+            weights, which do not re-read patches), enough for the VO's 8-inlier minimum after losses;
+            sending window ends only, 32 cost about what 24 did (:data:`DEFAULT_QUERIES`).
         redetect_below: re-detect when fewer than this share of ``n_queries`` are alive.
         min_confidence: a refined feature under this confidence is lost.
         min_distance_px: least distance between two features (corner detection).
@@ -157,6 +165,9 @@ class ETraMambaAgent(Agent):
             one tracker on the survivors and new corners, and until its first refinement (without warm-up
             windows ``w/2 - 1`` steps) no feature is valid; with 2 the older group's features cover those.
         max_depth_m: a feature farther than this is unusable.
+        depth_from: a mono+depth feature's depth: ``"map"`` (the depth map at the refined pixel) or
+            ``"model"`` (the model's estimate); see :class:`~etsim.eval.learned.LearnedTracker`.
+        send_extrapolated: also send the extrapolated steps between windows (module docstring).
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.
         device: torch device of the model.
@@ -176,6 +187,8 @@ class ETraMambaAgent(Agent):
         border_px: int = 8,
         max_groups: int = 2,
         max_depth_m: float = 50.0,
+        depth_from: str = "map",
+        send_extrapolated: bool = False,
         events: str = "default",
         cutoff_rad_s: float = 10.0,
         device: str = "cpu",
@@ -192,10 +205,13 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
                 f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
             )
+        if depth_from not in ("map", "model"):
+            raise EtsimError(f"ETraMambaAgent: depth_from must be 'map' or 'model', got {depth_from!r}")
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
         self.max_features, self.n_queries, self.redetect_below = max_features, n_queries, redetect_below
         self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
         self.max_groups, self.max_depth_m, self.device = max_groups, max_depth_m, device
+        self.depth_from, self.send_extrapolated = depth_from, send_extrapolated
         sensor_cfg = load_event_config(events)
         self._contrast = (sensor_cfg.pos_thres, sensor_cfg.neg_thres)
         self._knee_dn, self.cutoff_rad_s = sensor_cfg.linlog_knee_dn, cutoff_rad_s
@@ -284,7 +300,8 @@ class ETraMambaAgent(Agent):
         right: np.ndarray | None,
     ) -> None:
         """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference."""
-        tracker = LearnedTracker(self._net, device=self.device)
+        depth_from = "model" if self._stereo else self.depth_from  # stereo depth is the model's disparity
+        tracker = LearnedTracker(self._net, device=self.device, depth_from=depth_from)
         state = tracker.init(xy, ref, self._t, self._sensor, depth=depth, events=events, events_right=right)
         group = _Group(tracker, ids, np.ones(len(ids), bool), state)
         group.alive &= self._kept(group)
@@ -326,12 +343,12 @@ class ETraMambaAgent(Agent):
         self.redetections += 1
 
     def _action(self) -> dict[str, np.ndarray]:
-        """The features action: every alive feature, valid at its group's first step and once refined."""
+        """The features action: every alive feature, valid at its group's first step and its windows' ends."""
         ids, xyz, valid = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, bool)]
         for g in self._groups:
             ids.append(g.ids[g.alive])
             xyz.append(g.state.xyz_cam[g.alive])
-            sendable = g.steps == 0 or g.refined
+            sendable = g.steps == 0 or (g.refined and (self.send_extrapolated or g.tracker.fresh))
             valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features

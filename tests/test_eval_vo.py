@@ -15,8 +15,10 @@ import etsim
 from agents import ETraMambaAgent, KLTAgent, run_episode
 from etsim.cli.main import main
 from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo
+from etsim.eval.baselines import bilinear
 from etsim.events.representations import events_from_sbt, sbt_max
 from etsim.events.types import make_events
+from etsim.geometry import project
 from etsim.models.config import ModelConfig
 from etsim.models.etramamba import ETraMamba
 from etsim.train.checkpoint import save_checkpoint
@@ -67,8 +69,10 @@ def checkpoints(tmp_path_factory):
     return paths
 
 
-def _actions(env_id: str, agent: ETraMambaAgent, seconds: float) -> list[dict]:
-    """Every action of one episode (the env checks each one)."""
+def _actions(
+    env_id: str, agent: ETraMambaAgent, seconds: float, observations: list | None = None
+) -> list[dict]:
+    """Every action of one episode (the env checks each one); each one's observation into ``observations``."""
     env = gym.make(env_id, scene="office", config={**SMALL, "episode_seconds": seconds})
     actions = []
 
@@ -79,6 +83,8 @@ def _actions(env_id: str, agent: ETraMambaAgent, seconds: float) -> list[dict]:
             agent.reset(obs, info, sensor)
 
         def act(self, obs, info):
+            if observations is not None:
+                observations.append(obs)
             actions.append(agent.act(obs, info))
             return actions[-1]
 
@@ -142,19 +148,49 @@ def test_etramamba_agent_actions_pass_the_env_checks_with_unique_stable_ids(env_
     actions = _actions(env_id, agent, 0.05)
     per_step = _check_ids(actions)
     assert len(actions) == 12 and all(a["points"].shape == (64, 3) for a in actions)
-    # valid at the queries' step (mono+depth: reset; stereo: the first step) and once refined (stride 3)
+    # valid at the queries' step (mono+depth: reset; stereo: the first step) and where a window ends
+    # (window 6: the group's steps 2, 5, 8, ...), never at the extrapolated steps between
     first = 1 if stereo else 0
-    assert len(per_step[first]) >= 10 and per_step[first + 1] == set()
+    assert len(per_step[first]) >= 10
     assert per_step[first + 2] and per_step[first + 2] <= per_step[first]
+    ends = {first, *range(first + 2, len(actions), 3)}
+    assert all(ids == set() for k, ids in enumerate(per_step) if k not in ends)
     assert all(np.isfinite(a["points"]).all() for a in actions)
 
 
 def test_features_are_sent_from_the_first_warmup_refinement(checkpoints):
-    """With the warm-up windows the tracker refines [0, 2) at step 1: the features are valid from there on,
-    not only from the first full partial window (step 2 here, w/2 - 1)."""
+    """With the warm-up windows the tracker refines [0, 2) at step 1 and [0, 3) at step 2: the features are
+    valid there, not only from the first full partial window (step 2 here, w/2 - 1), then at step 5."""
     agent = ETraMambaAgent(checkpoints["warmup"], max_features=64, n_queries=20, min_confidence=0.0)
     per_step = _check_ids(_actions("etsim/EventVO-v0", agent, 0.05))
     assert len(per_step[0]) >= 10 and per_step[1] == per_step[0] and per_step[2] == per_step[0]
+    assert per_step[3] == per_step[4] == set() and per_step[5] == per_step[0]
+
+
+def test_extrapolated_steps_are_sent_only_when_asked(checkpoints):
+    agent = ETraMambaAgent(
+        checkpoints["mono_depth"], max_features=64, n_queries=20, min_confidence=0.0, send_extrapolated=True
+    )
+    per_step = _check_ids(_actions("etsim/EventVO-v0", agent, 0.05))
+    assert per_step[1] == set() and all(ids == per_step[0] for ids in per_step[2:])
+
+
+@pytest.mark.parametrize("depth_from", ["map", "model"])
+def test_mono_features_take_their_depth_from_the_map_at_their_pixel(checkpoints, depth_from):
+    """Sent points project to a pixel whose depth-map value is their z (map; bilinear, as KLT+depth), or
+    carry the random model's own depth estimate, which is not the map's."""
+    agent = ETraMambaAgent(
+        checkpoints["mono_depth"], max_features=64, n_queries=20, min_confidence=0.0, depth_from=depth_from
+    )
+    observations = []
+    actions = _actions("etsim/EventVO-v0", agent, 0.05, observations)
+    agree = []
+    for obs, a in zip(observations[1:], actions[1:], strict=True):  # the reset action holds the queries
+        p = a["points"][a["valid"].astype(bool)]
+        if len(p):  # window ends: steps 2, 5, 8, 11
+            uv, _ = project(agent._sensor.K, p)
+            agree.append(np.allclose(bilinear(obs["depth"], uv), p[:, 2], atol=1e-4))
+    assert len(agree) == 4 and all(agree) == (depth_from == "map")
 
 
 def test_lost_features_are_redetected_with_new_ids(checkpoints):

@@ -98,6 +98,39 @@ def test_streaming_steps_return_extrapolations_between_windows():
     np.testing.assert_allclose(states[11].xy, extrapolate_half(truth[6:12], 7)[-1], atol=1e-4)  # step 12
 
 
+def test_fresh_marks_the_windows_ends_and_map_depth_reads_each_steps_map_there():
+    """The stand-in model answers depth 2 m; every step's map is a ramp (1 m + 0.05 m/px x + 0.01 m per
+    step), which bilinear sampling reads exactly: at a window's end ``depth_from="model"`` gives 2 m, "map"
+    the step's ramp at the true pixel, offline too; between window ends both read the map."""
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t, truth, events, _ = _inputs()
+    ramp = 1.0 + 0.05 * np.arange(W, dtype=np.float32)[None, :]
+    depths = np.stack([np.repeat(ramp + 0.01 * k, H, axis=0) for k in range(T)]).astype(np.float32)
+    on_ramp = 1.0 + 0.05 * truth[..., 0] + 0.01 * np.arange(T)[:, None]
+    ends = {hi - 1 for _, hi in SCHEDULE[:-1]}  # the tail window runs offline only
+    for depth_from in ("model", "map"):
+        tracker = LearnedTracker(_Oracle(cfg, truth), depth_from=depth_from)
+        tracker.init(
+            truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), depth=depths[0], events=events[0]
+        )
+        assert not tracker.fresh
+        for k in range(1, 24):
+            state = tracker.step(events[k], t[k], depth=depths[k])
+            assert tracker.fresh == (k in ends), k
+            if k in ends:
+                want = 2.0 if depth_from == "model" else on_ramp[k]
+                np.testing.assert_allclose(state.depth, want, atol=1e-5)
+            else:
+                x = np.clip(state.xy[:, 0], 0, W - 1)  # the map is read at the nearest pixel inside
+                np.testing.assert_allclose(state.depth, 1.0 + 0.05 * x + 0.01 * k, atol=1e-5)
+        out = LearnedTracker(_Oracle(cfg, truth), depth_from=depth_from).track(
+            truth[0], np.zeros((H, W), np.float32), t, events, Sensor(K, W, H), depths=depths
+        )
+        np.testing.assert_allclose(out["depth"], 2.0 if depth_from == "model" else on_ramp, atol=1e-5)
+    with pytest.raises(EtsimError, match="depth_from must be 'model' or, for a mono\\+depth model, 'map'"):
+        LearnedTracker(_Oracle(cfg.model_copy(update={"mode": "stereo"}), truth), depth_from="map")
+
+
 def test_tracker_errors_name_what_is_missing():
     cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
     t, truth, events, depths = _inputs()

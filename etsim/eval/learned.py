@@ -72,9 +72,26 @@ class StepBuffer:
 class LearnedTracker:
     """The streaming E-TraMamba tracker (mono+depth or stereo, per the model's config)."""
 
-    def __init__(self, model: ETraMamba, name: str = "etramamba", device: str | torch.device = "cpu"):
+    def __init__(
+        self,
+        model: ETraMamba,
+        name: str = "etramamba",
+        device: str | torch.device = "cpu",
+        depth_from: str = "model",
+    ):
+        """Wrap ``model`` (put in eval mode on ``device``); ``depth_from`` picks mono+depth 3D.
+
+        A refined step's depth is the model's (``"model"``) or the step's depth map at its refined pixel
+        (``"map"``, as KLT+depth does); an unrefined step always reads the map.
+        """
         self.model, self.name = model.eval(), name
         self.cfg = model.cfg
+        if depth_from not in ("model", "map") or (depth_from == "map" and self.cfg.stereo):
+            raise EtsimError(
+                f"{name}: depth_from must be 'model' or, for a mono+depth model, 'map'; got {depth_from!r} "
+                f"for a {self.cfg.mode} model"
+            )
+        self.depth_from = depth_from
         self.device = torch.device(device)
         self.model.to(self.device)
         self.window, self.stride = self.cfg.window, self.cfg.window // 2
@@ -126,6 +143,14 @@ class LearnedTracker:
         With the model config's ``warmup`` from the first step on, else from step w/2 - 1.
         """
         return self._refined > 0
+
+    @property
+    def fresh(self) -> bool:
+        """Whether a window ended at the latest step: ``step`` returned the model's estimate of it.
+
+        Otherwise it returned an extrapolation, up to ``w/2`` steps of motion ahead of the evidence.
+        """
+        return self._refined == len(self._times)
 
     def step(
         self,
@@ -184,6 +209,8 @@ class LearnedTracker:
             self.step(events[k], float(timestamps[k]), depth=dmap(k), events_right=right(k))
         if self._refined < T:  # the tail after the last full window
             self._run(max(0, T - self.window), T)
+        if self.depth_from == "map":  # the stream kept a window's maps: each final pixel reads its step's
+            self._depths = [self._depth(depths[k]) for k in range(T)]
         states = [self._state(k) for k in range(T)]
         out = {"xy": np.stack([s.xy for s in states]), "confidence": np.stack([s.confidence for s in states])}
         for key in ("depth", "disparity", "xyz_cam"):
@@ -300,7 +327,7 @@ class LearnedTracker:
             inside = np.clip(xy, 0, [s.width - 1, s.height - 1])  # the map read at the nearest pixel inside
             depth = (
                 z
-                if k < self._refined
+                if k < self._refined and self.depth_from == "model"
                 else np.clip(bilinear(self._depths[k], inside), *self.cfg.depth_range_m)
             )
         x = (xy[:, 0] - s.K[0, 2]) / s.K[0, 0] * depth

@@ -17,6 +17,7 @@ PRESETS = (
     "small_stereo",
     "small_mono_transformer",
     "small_mono_multiscale",
+    "small_stereo_multiscale",
 )
 
 

@@ -23,6 +23,7 @@ PRESETS = (
     "small_mono_fast",
     "small_mono_fast_long",
     "small_mono_fast_longer",
+    "small_stereo_fast",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
