@@ -42,7 +42,7 @@ import torch
 from agents.base import Agent, features_action
 from agents.detection import corners, free_mask
 from etsim.errors import EtsimError
-from etsim.eval.learned import LearnedTracker
+from etsim.eval.learned import DEPTH_SOURCES, LearnedTracker
 from etsim.eval.trackers import Sensor, TrackStep
 from etsim.events.config import load_event_config
 from etsim.events.pixel_model import linlog
@@ -205,8 +205,8 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
                 f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
             )
-        if depth_from not in ("map", "model"):
-            raise EtsimError(f"ETraMambaAgent: depth_from must be 'map' or 'model', got {depth_from!r}")
+        if depth_from not in DEPTH_SOURCES:  # checked here too: the trackers start only at reset
+            raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_SOURCES}, got {depth_from!r}")
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
         self.max_features, self.n_queries, self.redetect_below = max_features, n_queries, redetect_below
         self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
@@ -348,7 +348,7 @@ class ETraMambaAgent(Agent):
         for g in self._groups:
             ids.append(g.ids[g.alive])
             xyz.append(g.state.xyz_cam[g.alive])
-            sendable = g.steps == 0 or (g.refined and (self.send_extrapolated or g.tracker.fresh))
+            sendable = g.steps == 0 or g.tracker.fresh or (self.send_extrapolated and g.refined)
             valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features

@@ -203,6 +203,13 @@ def test_lost_features_are_redetected_with_new_ids(checkpoints):
     assert first and later and min(later) > max(first)  # the re-detected features have new ids
 
 
+def test_an_unknown_depth_source_is_refused_at_construction(checkpoints):
+    with pytest.raises(
+        etsim.errors.EtsimError, match=r"depth_from must be one of \('model', 'map'\), got 'lidar'"
+    ):
+        ETraMambaAgent(checkpoints["mono_depth"], depth_from="lidar")
+
+
 def test_model_and_env_modes_must_agree(checkpoints):
     env = gym.make("etsim/EventVOStereo-v0", scene="office", config={**SMALL, "episode_seconds": 0.05})
     obs, info = env.reset(seed=0)

@@ -26,6 +26,9 @@ from etsim.events.types import to_us
 from etsim.models.etramamba import ETraMamba, WindowInputs
 from etsim.train.windows import extrapolate_half, window_ending_at
 
+#: Where a mono+depth tracker's refined steps take their depth from (``LearnedTracker(depth_from=...)``).
+DEPTH_SOURCES = ("model", "map")
+
 #: Disparity assumed for queries the initial stereo match misses when no query matched: a point 2 m away.
 FALLBACK_DEPTH_M = 2.0
 
@@ -86,7 +89,7 @@ class LearnedTracker:
         """
         self.model, self.name = model.eval(), name
         self.cfg = model.cfg
-        if depth_from not in ("model", "map") or (depth_from == "map" and self.cfg.stereo):
+        if depth_from not in DEPTH_SOURCES or (depth_from == "map" and self.cfg.stereo):
             raise EtsimError(
                 f"{name}: depth_from must be 'model' or, for a mono+depth model, 'map'; got {depth_from!r} "
                 f"for a {self.cfg.mode} model"

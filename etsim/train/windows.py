@@ -191,9 +191,17 @@ class _CachedSequences(torch.utils.data.Dataset):
         )
 
     def _slice(self, seq: dict[str, torch.Tensor], sl: slice, pts: torch.Tensor) -> dict[str, torch.Tensor]:
-        """Steps ``sl`` of sequence ``seq`` for points ``pts``: sensor data and targets, no estimates."""
+        """Steps ``sl`` of sequence ``seq`` for points ``pts``: sensor data and targets, no estimates.
+
+        With a step ``s`` > 1 in ``sl`` each step's events are merged with those of the ``s - 1`` before
+        (:func:`_merged_steps`), not sliced.
+        """
+
+        def events(key: str) -> torch.Tensor:
+            return seq[key][sl].float() if (sl.step or 1) == 1 else _merged_steps(seq[key], sl)
+
         out = {
-            "events": seq["events"][sl].float(),
+            "events": events("events"),
             "ref_gray": seq["ref_gray"],
             "queries": seq["trajs_2d"][0][pts],
             "intrinsics": seq["intrinsics"][sl.start],
@@ -202,7 +210,7 @@ class _CachedSequences(torch.utils.data.Dataset):
             "visibs": seq["visibs"][sl][:, pts],
         }
         if self.stereo:
-            out["events_right"] = seq["events_right"][sl].float()
+            out["events_right"] = events("events_right")
             out["baseline"] = seq["baseline"]
             out["disparity"] = seq["disparity"][sl][:, pts]
         else:
@@ -318,20 +326,21 @@ class TrainSequences(_CachedSequences):
         n_all = seq["trajs_2d"].shape[1]
         pts = self._points(n_all, rng) if self.augment else torch.arange(n_all)  # validation: all, in order
         out = self._slice(seq, slice(0, stride * (T - 1) + 1, stride), pts)
-        if stride > 1:
-            for key in ("events", "events_right") if self.stereo else ("events",):
-                out[key] = _merged_steps(seq[key], stride, T)
         if self.stereo:
             d0 = out["disparity"][0].numpy() + rng.normal(0.0, self.spec.disparity_noise_px, len(pts))
             out["disparity_init"] = torch.from_numpy(np.clip(d0, 0.0, None)).float()
         return self._augmented(out, rng)
 
 
-def _merged_steps(events: torch.Tensor, stride: int, steps: int) -> torch.Tensor:
-    """Event tensors (steps, C, H, W) of steps ``0, stride, ...``, each merged with the stride - 1 before."""
+def _merged_steps(events: torch.Tensor, sl: slice) -> torch.Tensor:
+    """Event tensors (T, C, H, W) of steps ``sl`` (from 0, step s), each merged with the s - 1 before.
+
+    Step 0 keeps its own window: nothing earlier was recorded.
+    """
+    s = sl.step
     out = [events[0].float()]
-    for k in range(stride, stride * (steps - 1) + 1, stride):
-        out.append(torch.from_numpy(merge_sbt_max(events[k - stride + 1 : k + 1].float().numpy())))
+    for k in range(s, sl.stop, s):
+        out.append(torch.from_numpy(merge_sbt_max(events[k - s + 1 : k + 1].float().numpy())))
     return torch.stack(out)
 
 
