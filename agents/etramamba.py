@@ -58,7 +58,7 @@ DEFAULT_CHECKPOINTS = {
     False: CHECKPOINT_DIR / "small_mono" / "model.pt",
     True: CHECKPOINT_DIR / "small_stereo" / "model.pt",
 }
-TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo"}
+TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
 #: Features the agent tracks by default (the paper tracks 20 points per sequence). In `office` (6 closed-loop
 #: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
 #: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).

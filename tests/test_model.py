@@ -311,7 +311,44 @@ def test_shift_correlation_peaks_where_the_structure_moved(dx, dy, pool):
     assert abs(float(corr[0, 3, 3]) - 1.0) < 0.05  # step 0 against itself: its own energy at no shift
 
 
+@pytest.mark.parametrize("error, pool", [(0, 1), (3, 1), (-2, 1), (4, 2), (-6, 2)])
+def test_stereo_correlation_peaks_at_minus_the_disparity_error(error, pool):
+    """A right patch read at a disparity ``error`` px below the truth holds the left content shifted by
+    ``error`` px (right(c) = left(c + error)): the row correlation peaks at shift -error / pool cells."""
+    from etsim.models.tokens import stereo_correlation
+
+    texture = torch.rand(2, 31, 60, generator=torch.Generator().manual_seed(1))
+    left = texture[None, None, None, :, :, 14:45]  # (1, 1, 1, C, 31, 31)
+    right = texture[None, None, None, :, :, 14 + error : 45 + error]
+    corr = stereo_correlation(left, right, radius=4, pool=pool).reshape(9)
+    assert int(corr.argmax()) - 4 == -error // pool
+    assert float(corr.max()) > 0.8
+
+
+def test_stereo_shifts_need_the_stereo_mode():
+    with pytest.raises(ValueError, match=r"stereo correlation \(radius 2, pool 1\) needs the stereo mode"):
+        ModelConfig(mode="mono_depth", stereo_shifts=((2, 1),))
+
+
 @pytest.mark.parametrize(("radius", "pool"), [(4, 4), (0, 1), (16, 1)])
 def test_shift_scales_without_overlap_are_refused(radius, pool):
     with pytest.raises(ValueError, match=rf"shift correlation \(radius {radius}, pool {pool}\) needs"):
         ModelConfig(shift_radius=3, extra_shifts=((radius, pool),))
+
+
+def test_a_blank_disparity_head_returns_its_prior_when_the_prior_is_narrow():
+    """With zero logits the disparity head's output is the mean of its prior over the bins [0, 192]: a
+    1 px prior returns the current disparity (2 px for a point 8 m away here), a 4 px one, cut at 0,
+    moves it up by itself (why small-disparity configs set ``disparity_prior_px: 1``)."""
+    from etsim.models.heads import BinHead
+
+    head = BinHead(8, 8, 193, 0.0, 192.0)
+    torch.nn.init.zeros_(head.net[-1].weight)
+    torch.nn.init.zeros_(head.net[-1].bias)
+    tokens = torch.randn(3, 8)
+    prior = torch.tensor([2.0, 5.0, 50.3])
+    with torch.no_grad():
+        narrow = head(tokens, prior=prior, prior_sigma=1.0)
+        wide = head(tokens, prior=prior, prior_sigma=4.0)
+    torch.testing.assert_close(narrow, prior, atol=0.02, rtol=0)
+    assert float(wide[0] - prior[0]) > 1.5 and abs(float(wide[2] - prior[2])) < 0.02

@@ -148,6 +148,92 @@ def test_init_from_adds_shift_correlations_without_changing_the_outputs(tmp_path
         _initial_weights(path, other)
 
 
+def test_a_stereo_run_starts_from_a_mono_depth_checkpoints_shared_parts(tmp_path):
+    """Mono+depth weights start a stereo model: its patch CNN on event patches equals the mono CNN on the
+    same patches with a zero depth channel, its correlation MLP equals mono's with a zero depth motion, and
+    what only stereo has keeps its own initialisation; a stereo checkpoint cannot start a mono model."""
+    from etsim.models.config import ModelConfig
+    from etsim.models.etramamba import ETraMamba
+    from etsim.train.checkpoint import save_checkpoint
+    from etsim.train.trainer import _initial_weights
+    from etsim.train.transfer import CORRELATION_INPUT, PATCH_INPUT
+
+    torch.manual_seed(0)
+    mono_cfg = ModelConfig(**{**TINY_MODEL, "mode": "mono_depth"})
+    mono = ETraMamba(mono_cfg).eval()
+    path = save_checkpoint(
+        tmp_path / "mono.pt", {"model": mono.state_dict(), "model_config": mono_cfg.model_dump(mode="json")}
+    )
+    stereo = ETraMamba(ModelConfig(**TINY_MODEL)).eval()
+    own = {k: v.clone() for k, v in stereo.state_dict().items()}
+    stereo.load_state_dict(_initial_weights(path, stereo))
+    g = torch.Generator().manual_seed(1)
+    patches = torch.rand(2, 3, 10, 15, 15, generator=g)
+    corr = torch.rand(2, 3, stereo.corr_mlp[0].in_features, generator=g)
+    with torch.no_grad():
+        with_depth = torch.cat([patches, torch.zeros(2, 3, 1, 15, 15)], dim=2)
+        torch.testing.assert_close(stereo.patch_cnn(patches), mono.patch_cnn(with_depth))
+        no_motion = torch.cat([corr[..., :2], torch.zeros(2, 3, 1), corr[..., 2:]], dim=-1)
+        torch.testing.assert_close(stereo.corr_mlp(corr), mono.corr_mlp(no_motion))
+    now, theirs = stereo.state_dict(), mono.state_dict()
+    stereo_only = [k for k in now if k.startswith(("fusion.", "disparity_head."))]
+    shared = [k for k in now if k not in stereo_only and k not in (PATCH_INPUT, CORRELATION_INPUT)]
+    assert len(shared) > 40 and all(k in theirs for k in shared)
+    assert all(torch.equal(now[k], theirs[k]) for k in shared)
+    assert all(torch.equal(now[k], own[k]) for k in stereo_only)
+    stereo_path = save_checkpoint(
+        tmp_path / "stereo.pt",
+        {"model": stereo.state_dict(), "model_config": stereo.cfg.model_dump(mode="json")},
+    )
+    with pytest.raises(EtsimError, match="a mono_depth run starts only from a mono_depth one"):
+        _initial_weights(stereo_path, ETraMamba(mono_cfg))
+
+
+def test_a_concat_stereo_model_from_mono_depth_weights_starts_as_the_mono_depth_tracker(tmp_path):
+    """With ``stereo_fusion: concat`` the whole fusion carries over, the right view's columns at zero, and
+    the left/right correlations (``stereo_shifts``) start at zero weight: on a flat depth map at the near
+    clip (normalised 0, no depth motion) the stereo model's first refinement of the left events equals
+    the mono+depth model's, whatever the right view holds."""
+    from etsim.models.config import ModelConfig
+    from etsim.models.etramamba import ETraMamba, WindowInputs
+    from etsim.train.checkpoint import save_checkpoint
+    from etsim.train.trainer import _initial_weights
+
+    torch.manual_seed(0)
+    mono_cfg = ModelConfig(**{**TINY_MODEL, "mode": "mono_depth"})
+    mono = ETraMamba(mono_cfg).eval()
+    path = save_checkpoint(
+        tmp_path / "mono.pt", {"model": mono.state_dict(), "model_config": mono_cfg.model_dump(mode="json")}
+    )
+    concat = {"stereo_fusion": "concat", "stereo_shifts": ((2, 1),)}
+    stereo = ETraMamba(ModelConfig(**{**TINY_MODEL, **concat})).eval()
+    stereo.load_state_dict(_initial_weights(path, stereo))
+    g = torch.Generator().manual_seed(2)
+    B, T, N, H, W = 1, 4, 3, 40, 48
+    queries = torch.rand(B, N, 2, generator=g) * 20 + 10
+    common = {
+        "events": torch.rand(B, T, 10, H, W, generator=g),
+        "ref_gray": torch.rand(B, 1, H, W, generator=g),
+        "queries": queries,
+        "xy": queries[:, None] + torch.randn(B, T, N, 2, generator=g),
+        "intrinsics": torch.tensor([[[50.0, 0, 24], [0, 50.0, 20], [0, 0, 1]]]),
+    }
+    mono_in = WindowInputs(**common, depth=torch.zeros(B, T, 1, H, W))
+    stereo_in = WindowInputs(
+        **common,
+        events_right=torch.rand(B, T, 10, H, W, generator=g),
+        disparity=torch.full((B, T, N), 3.0),
+        baseline=torch.full((B,), 0.1),
+    )
+    with torch.no_grad():
+        a, b = mono(mono_in, iterations=1)[-1], stereo(stereo_in, iterations=1)[-1]
+    torch.testing.assert_close(b.xy, a.xy)
+    torch.testing.assert_close(b.confidence, a.confidence)
+    torch.testing.assert_close(stereo.fusion[0].weight[:, :48], mono.fusion[0].weight, rtol=0, atol=0)
+    assert torch.count_nonzero(stereo.fusion[0].weight[:, 48:]) == 0
+    assert torch.count_nonzero(stereo.corr_mlp[0].weight[:, -5:]) == 0
+
+
 def test_resume_needs_a_run(ci_dataset, tmp_path):
     with pytest.raises(EtsimError, match="nothing to resume"):
         train(_config(tmp_path, ci_dataset), tmp_path / "none", resume=True)

@@ -1,4 +1,4 @@
-# A tried stage 4 of the small stereo model, not shipped: the stage-3 weights (checkpoints/small_stereo,
+# A tried stage 4 of the small stereo model, not shipped: the stage-3 weights (checkpoints/small_stereo_stage3,
 # from configs/train/small_stereo_medium.yaml) given what took the mono model from test FA_5px 0.557 to
 # 0.677 in stages 5-9, in one run: patches re-read at each refinement (resample), shift correlations at 1
 # and 3 px cells too (configs/model/small_stereo_multiscale.yaml; the new inputs start at zero weight) and
@@ -8,7 +8,7 @@
 model: small_stereo_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_stereo/model.pt
+init_from: checkpoints/small_stereo_stage3/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -18,6 +18,7 @@ PRESETS = (
     "small_mono_transformer",
     "small_mono_multiscale",
     "small_stereo_multiscale",
+    "small_stereo_concat",
 )
 
 
@@ -51,7 +52,9 @@ class ModelConfig(StrictModel):
     )
     corr_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the correlation MLP")
     pos_hidden: int = pydantic.Field(128, ge=1, description="hidden width of the position MLP")
-    fusion_hidden: int = pydantic.Field(512, ge=1, description="hidden width of the mono+depth fusion MLP")
+    fusion_hidden: int = pydantic.Field(
+        512, ge=1, description="hidden width of the mono+depth (and concat stereo) fusion MLP"
+    )
     head_hidden: int = pydantic.Field(128, ge=1, description="hidden width of every prediction head")
     xy_bins: int = pydantic.Field(31, ge=2, description="bins of the x and y heads")
     xy_range_px: float = pydantic.Field(12.5, gt=0, description="the x/y bins span [-range, range] px")
@@ -80,11 +83,30 @@ class ModelConfig(StrictModel):
         description="(radius, pool) of further shift correlations at other scales, each adding its "
         "(2 radius + 1)^2 inputs after the first's: finer cells for sub-pixel motion, coarser for fast",
     )
+    stereo_shifts: tuple[tuple[int, int], ...] = pydantic.Field(
+        (),
+        description="stereo: (radius, pool) of correlations of the left and right event patches along the "
+        "row (etsim.models.tokens.stereo_correlation), each adding 2 radius + 1 inputs after the shift "
+        "correlations: the disparity's evidence; (): none, the paper's",
+    )
     warmup: bool = pydantic.Field(
         False,
         description="the tracker first refines [0, 2), [0, 4), ... [0, w/2) (etsim.train.windows."
         "window_ending_at), each new step at most 2 steps of motion from an estimate; off: the partial "
         "window [0, w/2) alone, every step from the queries",
+    )
+    disparity_prior_px: float = pydantic.Field(
+        4.0,
+        gt=0,
+        description="width of the disparity head's Gaussian prior around the current disparity (BinHead); "
+        "its truncation at 0 px moves small disparities up by itself (4: +1.8 px at 2 px, +0.7 at 5; 1: "
+        "+0.01 at 2), so configs for small disparities set 1; 4: what stereo stages 1-3 trained with",
+    )
+    stereo_fusion: Literal["sum", "concat"] = pydantic.Field(
+        "sum",
+        description="stereo tokens: sum, the paper's MLP over [local + corr + ref + pos, its right twin]; "
+        "concat, the mono+depth fusion's [local, corr, ref] plus the right view's local + position, MLP, "
+        "plus pos (so a mono+depth model's weights can start it: etsim.train.transfer)",
     )
     position_encoding: bool = pydantic.Field(True, description="add the position MLP (ablation: off)")
     temporal_encoding: bool = pydantic.Field(
@@ -111,6 +133,13 @@ class ModelConfig(StrictModel):
                 raise ValueError(
                     f"shift correlation (radius {radius}, pool {pool}) needs radius, pool >= 1 and overlap "
                     f"in a {self.patch_size} px patch ({cells} cells: radius at most {(cells - 1) // 2})"
+                )
+        for radius, pool in self.stereo_shifts:
+            cells = self.patch_size // pool
+            if not self.stereo or radius < 1 or pool < 1 or cells - 2 * radius < 1:
+                raise ValueError(
+                    f"stereo correlation (radius {radius}, pool {pool}) needs the stereo mode, radius, "
+                    f"pool >= 1 and overlap in a {self.patch_size} px patch ({cells} cells)"
                 )
         lo, hi = self.depth_range_m
         if not 0 < lo < hi:

@@ -19,10 +19,15 @@ from etsim.errors import EtsimError
 from etsim.models.config import ModelConfig
 from etsim.models.heads import BinHead, ScalarHead
 from etsim.models.refinement import build_backbone
-from etsim.models.tokens import AffinePredictor, PatchCNN, affine_patches, mlp, shift_correlation
+from etsim.models.tokens import (
+    AffinePredictor,
+    PatchCNN,
+    affine_patches,
+    mlp,
+    shift_correlation,
+    stereo_correlation,
+)
 
-#: Width of the disparity head's prior around the current disparity, px (see BinHead.forward).
-DISPARITY_PRIOR_PX = 4.0
 #: Smallest disparity turned into depth, px: keeps Z = fx b / d finite for points at infinity.
 MIN_DISPARITY_PX = 0.5
 
@@ -72,10 +77,13 @@ class ETraMamba(nn.Module):
         self.ref_cnn = PatchCNN(1, cfg.cnn_channels, cfg.cnn_strides, d, cfg.cnn_pool)
         self.affine = AffinePredictor(d, cfg.affine_hidden)
         corr_in = (3 if cfg.stereo else 4) + sum((2 * r + 1) ** 2 for r, _ in cfg.shift_scales)
+        corr_in += sum(2 * r + 1 for r, _ in cfg.stereo_shifts)
         self.corr_mlp = mlp((corr_in, cfg.corr_hidden, d), final_relu=True)
         self.pos_mlp = mlp((2, cfg.pos_hidden, d), final_relu=False)
-        if cfg.stereo:
+        if cfg.stereo and cfg.stereo_fusion == "sum":
             self.fusion = mlp((2 * d, d, d), final_relu=False)
+        elif cfg.stereo:  # [local, corr, ref, right local + right position]
+            self.fusion = mlp((4 * d, cfg.fusion_hidden, d), final_relu=False)
         else:
             self.fusion = mlp((3 * d, cfg.fusion_hidden, d), final_relu=False)
         self.time_embedding = nn.Parameter(torch.zeros(cfg.window, d)) if cfg.temporal_encoding else None
@@ -122,9 +130,13 @@ class ETraMamba(nn.Module):
             if cfg.stereo:
                 xy_right = xy - torch.stack([disparity, torch.zeros_like(disparity)], dim=-1)
                 pos_right = self.pos_mlp(xy_right / scale) if cfg.position_encoding else 0.0
+            if cfg.stereo and cfg.stereo_fusion == "sum":
                 left_tok = local + corr + ref + pos
                 right_tok = local_right + corr + ref + pos_right
                 tokens = self.fusion(torch.cat([left_tok, right_tok], dim=-1))
+            elif cfg.stereo:
+                right_tok = local_right + pos_right
+                tokens = self.fusion(torch.cat([local, corr, ref.expand_as(local), right_tok], dim=-1)) + pos
             else:
                 tokens = self.fusion(torch.cat([local, corr, ref.expand_as(local)], dim=-1)) + pos
             if self.time_embedding is not None:
@@ -133,7 +145,7 @@ class ETraMamba(nn.Module):
                 tokens = group(tokens)
             xy = xy + torch.stack([self.x_head(tokens), self.y_head(tokens)], dim=-1)
             if cfg.stereo:
-                disparity = self.disparity_head(tokens, prior=disparity, prior_sigma=DISPARITY_PRIOR_PX)
+                disparity = self.disparity_head(tokens, prior=disparity, prior_sigma=cfg.disparity_prior_px)
                 depth = fx * inp.baseline.reshape(B, 1, 1) / disparity.clamp(min=MIN_DISPARITY_PX)
             else:
                 depth = (depth + self.depth_head(tokens)).clamp(*cfg.depth_range_m)
@@ -153,7 +165,9 @@ class ETraMamba(nn.Module):
 
         rho is the mean over the patch of P_t * P_{t-1} of the left event patches (values in [0, 1]); the
         first step of the window is compared with itself. The shift correlations
-        (:func:`~etsim.models.tokens.shift_correlation`) of ``shift_radius`` and ``extra_shifts`` follow it.
+        (:func:`~etsim.models.tokens.shift_correlation`) of ``shift_radius`` and ``extra_shifts`` follow it,
+        then for stereo the left/right ones of ``stereo_shifts``
+        (:func:`~etsim.models.tokens.stereo_correlation`).
         """
         B, T = xy.shape[:2]
         size = self.cfg.patch_size
@@ -171,6 +185,10 @@ class ETraMamba(nn.Module):
             xy_right = xy - torch.stack([disparity, torch.zeros_like(disparity)], dim=-1)
             right_patches = extract_patches(right, xy_right.flatten(0, 1), size).unflatten(0, (B, T))
             local_right = self.patch_cnn(right_patches)
+            stereo = [
+                stereo_correlation(events, right_patches, r, pool) for r, pool in self.cfg.stereo_shifts
+            ]
+            rho = torch.cat([rho, *stereo], dim=-1)
         return local, rho, local_right
 
     def _reference(self, inp: WindowInputs, local: torch.Tensor) -> torch.Tensor:

@@ -134,10 +134,8 @@ def shift_correlation(patches: torch.Tensor, radius: int, pool: int) -> torch.Te
     Computed without gradients: the patches are data read at detached estimates.
     """
     B, T, N = patches.shape[:3]
-    P = patches.shape[-1]
     with torch.no_grad():
-        q = F.avg_pool2d(patches.sum(dim=3).reshape(B * T * N, 1, P, P), pool)
-        q = q - q.mean(dim=(-2, -1), keepdim=True)  # zero mean: a uniform level is no evidence of motion
+        q = _density(patches, pool)
         S = q.shape[-1]
         k = S - 2 * radius
         if k < 1:
@@ -148,3 +146,35 @@ def shift_correlation(patches: torch.Tensor, radius: int, pool: int) -> torch.Te
         out = F.conv2d(q.reshape(1, B * T * N, S, S), kernels, groups=B * T * N)  # depthwise: one per token
         energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
         return (out.reshape(B * T * N, -1) / energy[:, None]).reshape(B, T, N, -1)
+
+
+def stereo_correlation(left: torch.Tensor, right: torch.Tensor, radius: int, pool: int) -> torch.Tensor:
+    """Normalised correlations (B, T, N, 2r+1) of each left event patch with the right one along the row.
+
+    As :func:`shift_correlation`, with the right patch (read at the current disparity) in place of the
+    previous step's: the left patch's middle columns (all rows) slide over the right patch at horizontal
+    shifts of ``-r .. r`` cells, so a disparity off by ``e`` px peaks near shift ``-e / pool``: the
+    evidence a row-wise stereo matcher uses. Computed without gradients.
+    """
+    B, T, N = left.shape[:3]
+    with torch.no_grad():
+        q_left, q_right = _density(left, pool), _density(right, pool)
+        S = q_left.shape[-1]
+        k = S - 2 * radius
+        if k < 1:
+            raise ValueError(f"stereo radius {radius} leaves no overlap in pooled patches of {S} cells")
+        kernels = q_left[..., radius : radius + k].reshape(B * T * N, 1, S, k)
+        out = F.conv2d(q_right.reshape(1, B * T * N, S, S), kernels, groups=B * T * N)  # (1, BTN, 1, 2r+1)
+        energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
+        return (out.reshape(B * T * N, -1) / energy[:, None]).reshape(B, T, N, -1)
+
+
+def _density(patches: torch.Tensor, pool: int) -> torch.Tensor:
+    """Event patches (B, T, N, C, P, P) as zero-mean channel sums pooled by ``pool``: (B T N, 1, S, S).
+
+    Zero mean, so that a uniform level is no evidence of a shift.
+    """
+    B, T, N = patches.shape[:3]
+    P = patches.shape[-1]
+    q = F.avg_pool2d(patches.sum(dim=3).reshape(B * T * N, 1, P, P), pool)
+    return q - q.mean(dim=(-2, -1), keepdim=True)

@@ -24,6 +24,7 @@ PRESETS = (
     "small_mono_fast_long",
     "small_mono_fast_longer",
     "small_stereo_fast",
+    "small_stereo_from_mono",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
@@ -79,7 +80,9 @@ class TrainConfig(StrictModel):
         "iteration's estimates); None: the model config's",
     )
     init_from: str | None = pydantic.Field(
-        None, description="a model.pt whose weights start the run (same model config), e.g. a windows run"
+        None,
+        description="a model.pt whose weights start the run (same model config, or a mono_depth model "
+        "for a stereo run: etsim.train.transfer)",
     )
     seed: int = pydantic.Field(0, ge=0)
     amp: Literal["auto", "off", "bf16"] = pydantic.Field(

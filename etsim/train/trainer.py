@@ -34,6 +34,7 @@ from etsim.models.mamba import param_groups
 from etsim.train.card import model_card
 from etsim.train.checkpoint import load_checkpoint, model_config_of, save_checkpoint
 from etsim.train.config import TrainConfig
+from etsim.train.transfer import stereo_from_mono
 from etsim.train.unroll import batch_to, unrolled_step, validate_sequences
 from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec
 
@@ -297,14 +298,22 @@ def _initial_weights(path: Path, model: ETraMamba) -> dict:
     Configs may differ in what has no weights (``resample``, ``iterations``, ``warmup``): a fine-tune
     may change how the model runs. This run may also add shift correlations after the checkpoint's
     (``extra_shifts``): their columns of :data:`WIDENABLE` start at zero, so the run starts from exactly
-    the checkpoint's outputs and learns what the new inputs add.
+    the checkpoint's outputs and learns what the new inputs add. A stereo run may start from a mono+depth
+    checkpoint with the same shift correlations (:func:`~etsim.train.transfer.stereo_from_mono`).
     """
     payload = load_checkpoint(path)
     weights = payload.get("model")
     if not isinstance(weights, dict):
         raise EtsimError(f"{path}: init_from holds no model weights")
-    theirs = model_config_of(payload, str(path)).shift_scales
-    ours_scales = model.cfg.shift_scales
+    their_cfg = model_config_of(payload, str(path))
+    theirs, ours_scales = their_cfg.shift_scales, model.cfg.shift_scales
+    if their_cfg.mode != model.cfg.mode:
+        if their_cfg.mode != "mono_depth" or theirs != ours_scales:
+            raise EtsimError(
+                f"{path}: init_from is a {their_cfg.mode} model with shift correlations {theirs}; a "
+                f"{model.cfg.mode} run starts only from a mono_depth one with this run's {ours_scales}"
+            )
+        return stereo_from_mono(weights, model, str(path))
     if ours_scales[: len(theirs)] != theirs:
         raise EtsimError(
             f"{path}: init_from's shift correlations {theirs} are not the first of this run's {ours_scales}"
