@@ -25,6 +25,7 @@ PRESETS = (
     "small_mono_fast_longer",
     "small_stereo_fast",
     "small_stereo_from_mono",
+    "small_stereo_long",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
