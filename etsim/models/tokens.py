@@ -142,10 +142,8 @@ def shift_correlation(patches: torch.Tensor, radius: int, pool: int) -> torch.Te
             raise ValueError(f"shift radius {radius} leaves no overlap in pooled patches of {S} cells")
         q = q.reshape(B, T, N, S, S)
         previous = torch.cat([q[:, :1], q[:, :-1]], dim=1)[..., radius : radius + k, radius : radius + k]
-        kernels = previous.reshape(B * T * N, 1, k, k)
-        out = F.conv2d(q.reshape(1, B * T * N, S, S), kernels, groups=B * T * N)  # depthwise: one per token
-        energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
-        return (out.reshape(B * T * N, -1) / energy[:, None]).reshape(B, T, N, -1)
+        out = _slide(q.reshape(B * T * N, 1, S, S), previous.reshape(B * T * N, 1, k, k))
+        return out.reshape(B, T, N, -1)
 
 
 def stereo_correlation(left: torch.Tensor, right: torch.Tensor, radius: int, pool: int) -> torch.Tensor:
@@ -163,10 +161,7 @@ def stereo_correlation(left: torch.Tensor, right: torch.Tensor, radius: int, poo
         k = S - 2 * radius
         if k < 1:
             raise ValueError(f"stereo radius {radius} leaves no overlap in pooled patches of {S} cells")
-        kernels = q_left[..., radius : radius + k].reshape(B * T * N, 1, S, k)
-        out = F.conv2d(q_right.reshape(1, B * T * N, S, S), kernels, groups=B * T * N)  # (1, BTN, 1, 2r+1)
-        energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
-        return (out.reshape(B * T * N, -1) / energy[:, None]).reshape(B, T, N, -1)
+        return _slide(q_right, q_left[..., radius : radius + k]).reshape(B, T, N, -1)
 
 
 def _density(patches: torch.Tensor, pool: int) -> torch.Tensor:
@@ -178,3 +173,14 @@ def _density(patches: torch.Tensor, pool: int) -> torch.Tensor:
     P = patches.shape[-1]
     q = F.avg_pool2d(patches.sum(dim=3).reshape(B * T * N, 1, P, P), pool)
     return q - q.mean(dim=(-2, -1), keepdim=True)
+
+
+def _slide(images: torch.Tensor, kernels: torch.Tensor) -> torch.Tensor:
+    """Each image (M, 1, S, S) correlated with its own kernel (M, 1, h, w) over the kernel's energy.
+
+    A depthwise convolution, one group per token; (M, shifts).
+    """
+    M, _, S, _ = images.shape
+    out = F.conv2d(images.reshape(1, M, S, S), kernels, groups=M)
+    energy = kernels.square().sum(dim=(1, 2, 3)).add_(1e-6)
+    return out.reshape(M, -1) / energy[:, None]
