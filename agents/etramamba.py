@@ -23,9 +23,10 @@ the evidence, and until the first refinement only the queries' positions, which 
 nothing moved; the VO predicts those steps and fits the next window's estimates against its keyframe.
 In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
 features were 8 px from the truth (median first-sight error), the refined ones' 2 px. A mono+depth
-feature's depth is the step's depth map at the refined pixel (``depth_from="map"``), the sensor the env
-gives: the model's own depth estimate took the same episodes' mean drift from 30 % to 184 %. A stereo
-tracker needs events to match the queries, so the first group starts at the first step, not at reset.
+feature's depth is the step's depth map at the refined pixel and a stereo feature's the NCC match of the
+step's event images there (``depth_from="sensor"``): the model's own depth estimate took the same
+episodes' mean drift from 30 % to 184 %. A stereo tracker needs events to match the queries, so the first
+group starts at the first step, not at reset.
 """
 
 from __future__ import annotations
@@ -42,7 +43,7 @@ import torch
 from agents.base import Agent, features_action
 from agents.detection import corners, free_mask
 from etsim.errors import EtsimError
-from etsim.eval.learned import DEPTH_SOURCES, LearnedTracker
+from etsim.eval.learned import LearnedTracker
 from etsim.eval.trackers import Sensor, TrackStep
 from etsim.events.config import load_event_config
 from etsim.events.pixel_model import linlog
@@ -63,6 +64,8 @@ TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
 #: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
 #: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
 DEFAULT_QUERIES = 32
+#: Where the agent's features take their depth from (``ETraMambaAgent(depth_from=...)``).
+DEPTH_FROM = ("sensor", "model")
 
 
 def default_checkpoint(stereo: bool) -> Path:
@@ -165,8 +168,9 @@ class ETraMambaAgent(Agent):
             one tracker on the survivors and new corners, and until its first refinement (without warm-up
             windows ``w/2 - 1`` steps) no feature is valid; with 2 the older group's features cover those.
         max_depth_m: a feature farther than this is unusable.
-        depth_from: a mono+depth feature's depth: ``"map"`` (the depth map at the refined pixel) or
-            ``"model"`` (the model's estimate); see :class:`~etsim.eval.learned.LearnedTracker`.
+        depth_from: a feature's depth: ``"sensor"`` (the depth map at the refined pixel, mono+depth; the
+            stereo match there, stereo) or ``"model"`` (the model's estimate); see
+            :class:`~etsim.eval.learned.LearnedTracker`.
         send_extrapolated: also send the extrapolated steps between windows (module docstring).
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.
@@ -187,7 +191,7 @@ class ETraMambaAgent(Agent):
         border_px: int = 8,
         max_groups: int = 2,
         max_depth_m: float = 50.0,
-        depth_from: str = "map",
+        depth_from: str = "sensor",
         send_extrapolated: bool = False,
         events: str = "default",
         cutoff_rad_s: float = 10.0,
@@ -205,8 +209,8 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
                 f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
             )
-        if depth_from not in DEPTH_SOURCES:  # checked here too: the trackers start only at reset
-            raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_SOURCES}, got {depth_from!r}")
+        if depth_from not in DEPTH_FROM:
+            raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_FROM}, got {depth_from!r}")
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
         self.max_features, self.n_queries, self.redetect_below = max_features, n_queries, redetect_below
         self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
@@ -300,8 +304,8 @@ class ETraMambaAgent(Agent):
         right: np.ndarray | None,
     ) -> None:
         """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference."""
-        depth_from = "model" if self._stereo else self.depth_from  # stereo depth is the model's disparity
-        tracker = LearnedTracker(self._net, device=self.device, depth_from=depth_from)
+        source = "model" if self.depth_from == "model" else "match" if self._stereo else "map"
+        tracker = LearnedTracker(self._net, device=self.device, depth_from=source)
         state = tracker.init(xy, ref, self._t, self._sensor, depth=depth, events=events, events_right=right)
         group = _Group(tracker, ids, np.ones(len(ids), bool), state)
         group.alive &= self._kept(group)

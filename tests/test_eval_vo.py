@@ -15,7 +15,7 @@ import etsim
 from agents import ETraMambaAgent, KLTAgent, run_episode
 from etsim.cli.main import main
 from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo
-from etsim.eval.baselines import bilinear
+from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
 from etsim.events.representations import events_from_sbt, sbt_max
 from etsim.events.types import make_events
 from etsim.geometry import project
@@ -175,10 +175,10 @@ def test_extrapolated_steps_are_sent_only_when_asked(checkpoints):
     assert per_step[1] == set() and all(ids == per_step[0] for ids in per_step[2:])
 
 
-@pytest.mark.parametrize("depth_from", ["map", "model"])
+@pytest.mark.parametrize("depth_from", ["sensor", "model"])
 def test_mono_features_take_their_depth_from_the_map_at_their_pixel(checkpoints, depth_from):
-    """Sent points project to a pixel whose depth-map value is their z (map; bilinear, as KLT+depth), or
-    carry the random model's own depth estimate, which is not the map's."""
+    """Sent points project to a pixel whose depth-map value is their z (sensor; bilinear, as KLT+depth),
+    or carry the random model's own depth estimate, which is not the map's."""
     agent = ETraMambaAgent(
         checkpoints["mono_depth"], max_features=64, n_queries=20, min_confidence=0.0, depth_from=depth_from
     )
@@ -190,7 +190,31 @@ def test_mono_features_take_their_depth_from_the_map_at_their_pixel(checkpoints,
         if len(p):  # window ends: steps 2, 5, 8, 11
             uv, _ = project(agent._sensor.K, p)
             agree.append(np.allclose(bilinear(obs["depth"], uv), p[:, 2], atol=1e-4))
-    assert len(agree) == 4 and all(agree) == (depth_from == "map")
+    assert len(agree) == 4 and all(agree) == (depth_from == "sensor")
+
+
+@pytest.mark.parametrize("depth_from", ["sensor", "model"])
+def test_stereo_features_take_their_depth_from_the_stereo_match_at_their_pixel(checkpoints, depth_from):
+    """Sent points' z is fx b / d for ``d`` the NCC match, as klt+stereo makes it, of the step's left and
+    right event images at the pixel they project to (sensor), or the random model's disparity (model)."""
+    agent = ETraMambaAgent(
+        checkpoints["stereo"], max_features=64, n_queries=20, min_confidence=0.0, depth_from=depth_from
+    )
+    observations = []
+    actions = _actions("etsim/EventVOStereo-v0", agent, 0.05, observations)
+    s, agree = agent._sensor, []
+    for obs, a in zip(observations[2:], actions[2:], strict=True):  # after the queries' step
+        valid = a["valid"].astype(bool)
+        if not valid.any():
+            continue
+        p = a["points"][valid]
+        uv, _ = project(s.K, p)
+        images = [event_image(events_from_sbt(obs[k], 0, 1 << 16), s) for k in ("events", "events_right")]
+        d = epipolar_disparity(*(im.astype(np.float32) for im in images), uv, 21, 32, 0.5)
+        matched = np.isfinite(d) & (d > 0)
+        assert matched.mean() > 0.5
+        agree.append(np.allclose(s.K[0, 0] * s.baseline / d[matched], p[matched, 2], rtol=1e-4))
+    assert len(agree) >= 3 and all(agree) == (depth_from == "sensor")
 
 
 def test_lost_features_are_redetected_with_new_ids(checkpoints):
@@ -205,7 +229,7 @@ def test_lost_features_are_redetected_with_new_ids(checkpoints):
 
 def test_an_unknown_depth_source_is_refused_at_construction(checkpoints):
     with pytest.raises(
-        etsim.errors.EtsimError, match=r"depth_from must be one of \('model', 'map'\), got 'lidar'"
+        etsim.errors.EtsimError, match=r"depth_from must be one of \('sensor', 'model'\), got 'lidar'"
     ):
         ETraMambaAgent(checkpoints["mono_depth"], depth_from="lidar")
 

@@ -9,9 +9,10 @@ import pytest
 import torch
 
 from etsim.cli.main import main
-from etsim.errors import EtsimError
+from etsim.errors import ConfigError, EtsimError
 from etsim.eval.learned import LearnedTracker, StepBuffer
 from etsim.eval.trackers import Sensor
+from etsim.eval.tracking_eval import resolve_methods
 from etsim.events.types import make_events
 from etsim.models.config import ModelConfig
 from etsim.models.etramamba import ETraMamba, Prediction, backproject
@@ -127,8 +128,68 @@ def test_fresh_marks_the_windows_ends_and_map_depth_reads_each_steps_map_there()
             truth[0], np.zeros((H, W), np.float32), t, events, Sensor(K, W, H), depths=depths
         )
         np.testing.assert_allclose(out["depth"], 2.0 if depth_from == "model" else on_ramp, atol=1e-5)
-    with pytest.raises(EtsimError, match="depth_from must be 'model' or, for a mono\\+depth model, 'map'"):
+    with pytest.raises(EtsimError, match=r"must be one of \('model', 'match'\) for a stereo model"):
         LearnedTracker(_Oracle(cfg.model_copy(update={"mode": "stereo"}), truth), depth_from="map")
+    with pytest.raises(EtsimError, match=r"one of \('model', 'map'\) for a mono_depth model, got 'match'"):
+        LearnedTracker(_Oracle(cfg, truth), depth_from="match")
+
+
+class _StereoOracle(_Oracle):
+    """The stand-in model in stereo: the truth's pixels, and a disparity of ``MODEL_DISPARITY`` px."""
+
+    def forward(self, inp, iterations=None):
+        (pred,) = super().forward(inp, iterations)
+        pred.disparity = torch.full(pred.depth.shape, MODEL_DISPARITY)
+        return [pred]
+
+
+MODEL_DISPARITY, TRUE_DISPARITY, BLANK_STEP = 3.0, 4, 9
+
+
+def _stereo_events(rng: np.random.Generator, t_us: int, blank: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Dense random events on the left and the same shifted ``TRUE_DISPARITY`` px left on the right.
+
+    ``blank``: no left events, so that no left patch has texture to match.
+    """
+    n = 0 if blank else 900
+    x, y, p = rng.integers(0, W, n), rng.integers(0, H, n), rng.random(n) < 0.5
+    right = x >= TRUE_DISPARITY
+    left = make_events(x, y, np.full(n, t_us), p)
+    return left, make_events(x[right] - TRUE_DISPARITY, y[right], np.full(int(right.sum()), t_us), p[right])
+
+
+def test_match_disparity_reads_each_steps_stereo_match_at_the_tracked_pixel():
+    """Right events are the left ones shifted by 4 px and the stand-in model answers 3 px: with
+    ``depth_from="match"`` every step, streamed and offline, gets 4 px (and its depth), except a step
+    without left events, whose patches have nothing to match, which keeps the model's 3 px (or, before
+    its window ends, the extrapolation of them); ``"model"`` gives 3 px at every window's end."""
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7, mode="stereo")
+    rng = np.random.default_rng(1)
+    t = np.arange(T) / 240.0
+    truth = np.repeat(np.array([[20.0, 15.0], [30.0, 20.0], [36.0, 25.0]])[None], T, axis=0)
+    pairs = [_stereo_events(rng, int(t[k] * 1e6) - 1, k == BLANK_STEP) for k in range(T)]
+    left, right = [p[0] for p in pairs], [p[1] for p in pairs]
+    sensor = Sensor(K, W, H, baseline=0.1)
+    ends = {hi - 1 for _, hi in SCHEDULE[:-1]}
+    for depth_from in ("model", "match"):
+        tracker = LearnedTracker(_StereoOracle(cfg, truth), depth_from=depth_from)
+        first = tracker.init(
+            truth[0], np.zeros((H, W), np.float32), t[0], sensor, events=left[0], events_right=right[0]
+        )
+        np.testing.assert_allclose(first.disparity, TRUE_DISPARITY, atol=0.1)  # the queries' own match
+        for k in range(1, 24):
+            state = tracker.step(left[k], t[k], events_right=right[k])
+            if depth_from == "match" and k != BLANK_STEP:
+                np.testing.assert_allclose(state.disparity, TRUE_DISPARITY, atol=0.1)
+                np.testing.assert_allclose(state.depth, K[0, 0] * 0.1 / state.disparity)
+            elif k in ends:
+                np.testing.assert_allclose(state.disparity, MODEL_DISPARITY)
+    out = LearnedTracker(_StereoOracle(cfg, truth), depth_from="match").track(
+        truth[0], np.zeros((H, W), np.float32), t, left, sensor, events_right=right
+    )
+    matched = np.delete(out["disparity"], BLANK_STEP, axis=0)
+    np.testing.assert_allclose(matched, TRUE_DISPARITY, atol=0.1)
+    np.testing.assert_allclose(out["disparity"][BLANK_STEP], MODEL_DISPARITY)  # refined offline: the model's
 
 
 def test_tracker_errors_name_what_is_missing():
@@ -172,11 +233,14 @@ def test_eval_runs_trained_checkpoints(ci_dataset, tmp_path):
             )
         )
     out = tmp_path / "eval"
-    args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(out), "--methods", "etramamba,klt"]
+    methods = "etramamba,etramamba:match,klt"
+    args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(out), "--methods", methods]
     assert main([*args, "--checkpoint", str(paths[0]), "--checkpoint", str(paths[1])]) == 0
     results = json.loads((out / "results.json").read_text())["methods"]
-    assert set(results) == {"etramamba+depth", "etramamba+stereo", "klt"}
-    for name in ("etramamba+depth", "etramamba+stereo"):
+    assert set(results) == {"etramamba+depth", "etramamba+stereo", "etramamba+stereo:match", "klt"}
+    with pytest.raises(ConfigError, match="'etramamba:map' needs --checkpoint with a trained mono_depth"):
+        resolve_methods(["etramamba:map"], [paths[1]])
+    for name in ("etramamba+depth", "etramamba+stereo", "etramamba+stereo:match"):
         mean = results[name]["mean"]
         assert 0 <= mean["FA_5px"] <= 1 and np.isfinite(mean["RMSE_3D"])
     assert "etramamba+stereo" in (out / "table.md").read_text()

@@ -26,7 +26,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--methods",
         default="zero,constvel,klt,klt+depth,klt+stereo",
         help="comma-separated: zero, constvel, klt, each also as +depth or +stereo; etramamba and "
-        "transformer (each --checkpoint of that backbone, named <family>+depth or <family>+stereo)",
+        "transformer (each --checkpoint of that backbone, named <family>+depth or <family>+stereo), and "
+        "<family>:map / <family>:match (its mono+depth / stereo checkpoints with 3D from the depth map / "
+        "the stereo match at the model's pixels)",
     )
     t.add_argument(
         "--checkpoint",
@@ -60,7 +62,7 @@ def run_tracking(args: argparse.Namespace) -> None:
         write_png(args.out / "plots" / f"{seq.id}.png", image)
 
     checkpoints = args.checkpoint
-    if not checkpoints and "etramamba" in methods:  # the shipped small models
+    if not checkpoints and any(m.partition(":")[0] == "etramamba" for m in methods):  # the shipped ones
         checkpoints = [default_checkpoint(stereo=False), default_checkpoint(stereo=True)]
     results = evaluate(
         args.dataset,

@@ -21,13 +21,18 @@ from etsim.data.torch_dataset import normalize_depth
 from etsim.errors import EtsimError
 from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
 from etsim.eval.trackers import Sensor, TrackStep, check_image, check_queries, check_step_time
-from etsim.events.representations import DEFAULT_REPRESENTATION, represent
+from etsim.events.representations import DEFAULT_REPRESENTATION, events_from_sbt, represent
 from etsim.events.types import to_us
 from etsim.models.etramamba import ETraMamba, WindowInputs
 from etsim.train.windows import extrapolate_half, window_ending_at
 
-#: Where a mono+depth tracker's refined steps take their depth from (``LearnedTracker(depth_from=...)``).
-DEPTH_SOURCES = ("model", "map")
+#: Where a tracker's refined steps take their depth from (``LearnedTracker(depth_from=...)``), per mode: the
+#: model's own estimate, or the sensor read at the model's refined pixel (the depth map; the stereo match).
+DEPTH_SOURCES = {"mono_depth": ("model", "map"), "stereo": ("model", "match")}
+
+#: The stereo match of the queries and of ``depth_from="match"``: patch side (px) and least NCC score, as
+#: klt+stereo's (:class:`~etsim.eval.baselines.StereoMatching`).
+MATCH_PATCH, MATCH_MIN_SCORE = 21, 0.5
 
 #: Disparity assumed for queries the initial stereo match misses when no query matched: a point 2 m away.
 FALLBACK_DEPTH_M = 2.0
@@ -82,17 +87,20 @@ class LearnedTracker:
         device: str | torch.device = "cpu",
         depth_from: str = "model",
     ):
-        """Wrap ``model`` (put in eval mode on ``device``); ``depth_from`` picks mono+depth 3D.
+        """Wrap ``model`` (put in eval mode on ``device``); ``depth_from`` picks where 3D comes from.
 
-        A refined step's depth is the model's (``"model"``) or the step's depth map at its refined pixel
-        (``"map"``, as KLT+depth does); an unrefined step always reads the map.
+        Mono+depth: a refined step's depth is the model's (``"model"``) or the step's depth map at its
+        refined pixel (``"map"``, as KLT+depth does); an unrefined step always reads the map. Stereo: the
+        model's disparity (``"model"``; unrefined steps its extrapolation), or at every step the NCC match
+        of the step's left and right event images at the tracked pixel (``"match"``, as klt+stereo does),
+        the model's disparity where the match fails.
         """
         self.model, self.name = model.eval(), name
         self.cfg = model.cfg
-        if depth_from not in DEPTH_SOURCES or (depth_from == "map" and self.cfg.stereo):
+        if depth_from not in DEPTH_SOURCES[self.cfg.mode]:
             raise EtsimError(
-                f"{name}: depth_from must be 'model' or, for a mono+depth model, 'map'; got {depth_from!r} "
-                f"for a {self.cfg.mode} model"
+                f"{name}: depth_from must be one of {DEPTH_SOURCES[self.cfg.mode]} for a {self.cfg.mode} "
+                f"model, got {depth_from!r}"
             )
         self.depth_from = depth_from
         self.device = torch.device(device)
@@ -132,9 +140,11 @@ class LearnedTracker:
         self._frames = StepBuffer(self.window, 3 * self.window)
         self._aux = StepBuffer(self.window, 3 * self.window)
         self._depths = [self._depth(depth)] if not self.cfg.stereo else []
+        images = self._event_images(events, events_right) if self.cfg.stereo else None
+        self._images = [images] if self.depth_from == "match" else []
         n = len(q)
         self._xy = [q.copy()]  # per step: the latest estimate (N, 2)
-        self._z = [self._initial_disparity(events, events_right) if self.cfg.stereo else np.full(n, np.nan)]
+        self._z = [self._initial_disparity(images) if self.cfg.stereo else np.full(n, np.nan)]
         self._logit = [np.zeros(n)]
         self._refined = 0  # steps [0, refined) hold refined estimates
         return self._state(0)
@@ -175,6 +185,8 @@ class LearnedTracker:
             if depth is None:
                 raise EtsimError(f"{self.name}: step() needs the depth map (mono+depth model)")
             self._depths.append(self._depth(depth))
+        if self.depth_from == "match":
+            self._images.append(self._event_images(events, events_right))
         self._t = t
         self._times.append(t)
         self._raw.append((events, events_right))
@@ -214,6 +226,8 @@ class LearnedTracker:
             self._run(max(0, T - self.window), T)
         if self.depth_from == "map":  # the stream kept a window's maps: each final pixel reads its step's
             self._depths = [self._depth(depths[k]) for k in range(T)]
+        if self.depth_from == "match":  # and a window's event images
+            self._images = [self._event_images(events[k], events_right[k]) for k in range(T)]
         states = [self._state(k) for k in range(T)]
         out = {"xy": np.stack([s.xy for s in states]), "confidence": np.stack([s.confidence for s in states])}
         for key in ("depth", "disparity", "xyz_cam"):
@@ -227,18 +241,29 @@ class LearnedTracker:
         """A validated depth map (H, W) in metres."""
         return check_image("depth", depth, self._sensor).astype(np.float32)
 
-    def _initial_disparity(self, events: np.ndarray, events_right: np.ndarray) -> np.ndarray:
-        """Disparities of the queries by NCC on the event frames at t0; misses take the others' median."""
+    def _event_images(self, events: np.ndarray, events_right: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The step's left and right :func:`event_image` (uint8), from event arrays or SBT-Max tensors.
+
+        An SBT-Max tensor goes back to its events over a nominal window: an event image counts events,
+        whatever their times.
+        """
+        images = []
+        for ev in (events, events_right):
+            raw = ev if ev.dtype.names is not None else events_from_sbt(ev, 0, 1 << 16)
+            images.append(event_image(raw, self._sensor))
+        return images[0], images[1]
+
+    def _match(self, images: tuple[np.ndarray, np.ndarray], xy: np.ndarray) -> np.ndarray:
+        """Disparity (N,) of ``xy`` by NCC along the rows of one step's event images; NaN where none."""
+        left, right = (im.astype(np.float32) for im in images)
+        d = epipolar_disparity(left, right, xy, MATCH_PATCH, int(self.cfg.disparity_max_px), MATCH_MIN_SCORE)
+        return np.where(d > 0, d, np.nan)
+
+    def _initial_disparity(self, images: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        """Disparities of the queries by NCC on the event images at t0; misses take the others' median."""
         s = self._sensor
-        d = epipolar_disparity(
-            event_image(events, s),
-            event_image(events_right, s),
-            self._q,
-            21,
-            int(self.cfg.disparity_max_px),
-            0.5,
-        )
-        ok = np.isfinite(d) & (d > 0)
+        d = self._match(images, self._q)
+        ok = np.isfinite(d)
         fallback = float(np.median(d[ok])) if ok.any() else s.K[0, 0] * s.baseline / FALLBACK_DEPTH_M
         return np.where(ok, d, fallback)
 
@@ -313,9 +338,9 @@ class LearnedTracker:
         for i, k in enumerate(range(lo, hi)):
             self._xy[k], self._z[k], self._logit[k] = xy[i], z[i], logit[i]
         self._refined = hi
-        if not self.cfg.stereo:  # refined steps no longer read their depth map: a long stream keeps
-            for j in range(max(0, hi - self.window)):  # only a window's (the tail's included)
-                self._depths[j] = None
+        kept = self._images if self.cfg.stereo else self._depths  # refined steps no longer read their
+        for j in range(min(len(kept), max(0, hi - self.window))):  # map or images: a long stream keeps
+            kept[j] = None  # only a window's (the tail's included)
 
     def _state(self, k: int) -> TrackStep:
         """The TrackStep of step ``k`` from the stored estimates."""
@@ -324,6 +349,9 @@ class LearnedTracker:
         conf = 1.0 / (1.0 + np.exp(-self._logit[k]))
         if self.cfg.stereo:
             disparity = z
+            if self.depth_from == "match":
+                matched = self._match(self._images[k], xy)
+                disparity = np.where(np.isfinite(matched), matched, z)
             depth = s.K[0, 0] * s.baseline / np.maximum(disparity, 0.5)
         else:
             disparity = None

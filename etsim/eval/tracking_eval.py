@@ -40,6 +40,9 @@ from etsim.train.checkpoint import load_model
 #: Method families that need a trained checkpoint; each checkpoint becomes ``<family>+depth`` (a mono+depth
 #: model) or ``<family>+stereo``, the family named by its backbone.
 LEARNED = {"mamba": "etramamba", "transformer": "transformer"}
+#: A learned family asked for as ``<family>:map`` or ``<family>:match`` takes its 3D from the sensor at the
+#: model's pixels (:class:`~etsim.eval.learned.LearnedTracker`'s ``depth_from``): the mode it needs.
+SENSOR_3D = {"map": "mono_depth", "match": "stereo"}
 
 
 @dataclass(frozen=True)
@@ -74,9 +77,12 @@ def resolve_methods(
     """Constructors by method name: the baselines asked for, and every checkpoint's tracker.
 
     A learned family in ``methods`` (``etramamba``, ``transformer``) selects the checkpoints of that
-    backbone; asking for one without a checkpoint of it is an error that says what to pass. With
-    ``ablation`` every checkpoint is a method of its own, ``<family>+<mode>@<label>``
-    (:func:`checkpoint_label`), whatever ``methods`` says about learned families.
+    backbone, with the model's own 3D; ``<family>:map`` its mono+depth ones and ``<family>:match`` its
+    stereo ones with the sensor's 3D at their pixels (:data:`SENSOR_3D`), named ``etramamba+depth:map``
+    and ``etramamba+stereo:match``. Asking for one without a checkpoint of it is an error that says
+    what to pass. With ``ablation`` every checkpoint is a method of its own,
+    ``<family>+<mode>@<label>`` (:func:`checkpoint_label`), whatever ``methods`` says about learned
+    families.
     """
     out: dict[str, Callable[[], PointTracker]] = {}
     models = {}
@@ -92,18 +98,27 @@ def resolve_methods(
             )
         models[name] = (path, model)
     for name in methods:
-        if name in LEARNED.values():
+        family, _, source = name.partition(":")
+        if family in LEARNED.values() and source in ("", *SENSOR_3D):
             if ablation:
                 continue
-            chosen = {m: pm for m, pm in models.items() if m.split("+")[0] == name}
+            mode = SENSOR_3D.get(source)
+            chosen = {
+                m: pm
+                for m, pm in models.items()
+                if m.split("+")[0] == family and mode in (None, pm[1].cfg.mode)
+            }
             if not chosen:
-                raise ConfigError(f"method {name!r} needs --checkpoint with a trained {name} model")
+                kind = f"{mode} " if mode else ""
+                raise ConfigError(f"method {name!r} needs --checkpoint with a trained {kind}{family} model")
             for method, (_, model) in chosen.items():
-                out[method] = functools.partial(LearnedTracker, model, method)
+                label = f"{method}:{source}" if source else method
+                out[label] = functools.partial(LearnedTracker, model, label, depth_from=source or "model")
         elif name in BASELINES:
             out[name] = BASELINES[name]
         else:
-            known = ", ".join([*BASELINES, *LEARNED.values()])
+            learned = [f"{f}{':' + src if src else ''}" for f in LEARNED.values() for src in ("", *SENSOR_3D)]
+            known = ", ".join([*BASELINES, *learned])
             raise ConfigError(f"unknown method {name!r}; available: {known}")
     return out
 
