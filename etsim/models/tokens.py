@@ -167,11 +167,14 @@ def stereo_correlation(left: torch.Tensor, right: torch.Tensor, radius: int, poo
 def _density(patches: torch.Tensor, pool: int) -> torch.Tensor:
     """Event patches (B, T, N, C, P, P) as zero-mean channel sums pooled by ``pool``: (B T N, 1, S, S).
 
-    Zero mean, so that a uniform level is no evidence of a shift.
+    Zero mean, so that a uniform level is no evidence of a shift. Patches already summed (C = 1) pass
+    unchanged, so one sum can serve several correlations.
     """
     B, T, N = patches.shape[:3]
     P = patches.shape[-1]
-    q = F.avg_pool2d(patches.sum(dim=3).reshape(B * T * N, 1, P, P), pool)
+    q = patches.sum(dim=3).reshape(B * T * N, 1, P, P)
+    if pool > 1:  # avg_pool2d by 1 copies (1.3 ms for a small_mono window's patches)
+        q = F.avg_pool2d(q, pool)
     return q - q.mean(dim=(-2, -1), keepdim=True)
 
 
