@@ -160,9 +160,10 @@ def _stereo_events(rng: np.random.Generator, t_us: int, blank: bool) -> tuple[np
 
 def test_match_disparity_reads_each_steps_stereo_match_at_the_tracked_pixel():
     """Right events are the left ones shifted by 4 px and the stand-in model answers 3 px: with
-    ``depth_from="match"`` every step, streamed and offline, gets 4 px (and its depth), except a step
-    without left events, whose patches have nothing to match, which keeps the model's 3 px (or, before
-    its window ends, the extrapolation of them); ``"model"`` gives 3 px at every window's end."""
+    ``depth_from="match"`` every refined step (a window's end streamed, every step offline) gets 4 px
+    (and its depth), except a step without left events, whose patches have nothing to match, which keeps
+    the model's 3 px; the steps between window ends keep the extrapolation of the model's 3 px, and
+    ``"model"`` gives 3 px at every window's end."""
     cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7, mode="stereo")
     rng = np.random.default_rng(1)
     t = np.arange(T) / 240.0
@@ -179,11 +180,11 @@ def test_match_disparity_reads_each_steps_stereo_match_at_the_tracked_pixel():
         np.testing.assert_allclose(first.disparity, TRUE_DISPARITY, atol=0.1)  # the queries' own match
         for k in range(1, 24):
             state = tracker.step(left[k], t[k], events_right=right[k])
-            if depth_from == "match" and k != BLANK_STEP:
+            if depth_from == "match" and k in ends:
                 np.testing.assert_allclose(state.disparity, TRUE_DISPARITY, atol=0.1)
                 np.testing.assert_allclose(state.depth, K[0, 0] * 0.1 / state.disparity)
-            elif k in ends:
-                np.testing.assert_allclose(state.disparity, MODEL_DISPARITY)
+            elif k in ends or k > 5:  # after the first window the extrapolation of a constant
+                np.testing.assert_allclose(state.disparity, MODEL_DISPARITY, atol=1e-9)
     out = LearnedTracker(_StereoOracle(cfg, truth), depth_from="match").track(
         truth[0], np.zeros((H, W), np.float32), t, left, sensor, events_right=right
     )

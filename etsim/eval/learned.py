@@ -91,9 +91,11 @@ class LearnedTracker:
 
         Mono+depth: a refined step's depth is the model's (``"model"``) or the step's depth map at its
         refined pixel (``"map"``, as KLT+depth does); an unrefined step always reads the map. Stereo: the
-        model's disparity (``"model"``; unrefined steps its extrapolation), or at every step the NCC match
-        of the step's left and right event images at the tracked pixel (``"match"``, as klt+stereo does),
-        the model's disparity where the match fails.
+        model's disparity (``"model"``), or at a refined step the NCC match of the step's left and right
+        event images at its refined pixel (``"match"``, as klt+stereo does), the model's disparity where
+        the match fails; unrefined steps keep the extrapolation of the model's either way (the two
+        event images and the match cost about 10 ms a step at 346 x 260, so a stream makes them only
+        for the steps a window refines).
         """
         self.model, self.name = model.eval(), name
         self.cfg = model.cfg
@@ -140,11 +142,10 @@ class LearnedTracker:
         self._frames = StepBuffer(self.window, 3 * self.window)
         self._aux = StepBuffer(self.window, 3 * self.window)
         self._depths = [self._depth(depth)] if not self.cfg.stereo else []
-        images = self._event_images(events, events_right) if self.cfg.stereo else None
-        self._images = [images] if self.depth_from == "match" else []
+        self._pairs = [(events, events_right)] if self.depth_from == "match" else []  # each step's, as given
         n = len(q)
         self._xy = [q.copy()]  # per step: the latest estimate (N, 2)
-        self._z = [self._initial_disparity(images) if self.cfg.stereo else np.full(n, np.nan)]
+        self._z = [self._initial_disparity(events, events_right) if self.cfg.stereo else np.full(n, np.nan)]
         self._logit = [np.zeros(n)]
         self._refined = 0  # steps [0, refined) hold refined estimates
         return self._state(0)
@@ -186,7 +187,7 @@ class LearnedTracker:
                 raise EtsimError(f"{self.name}: step() needs the depth map (mono+depth model)")
             self._depths.append(self._depth(depth))
         if self.depth_from == "match":
-            self._images.append(self._event_images(events, events_right))
+            self._pairs.append((events, events_right))
         self._t = t
         self._times.append(t)
         self._raw.append((events, events_right))
@@ -226,8 +227,8 @@ class LearnedTracker:
             self._run(max(0, T - self.window), T)
         if self.depth_from == "map":  # the stream kept a window's maps: each final pixel reads its step's
             self._depths = [self._depth(depths[k]) for k in range(T)]
-        if self.depth_from == "match":  # and a window's event images
-            self._images = [self._event_images(events[k], events_right[k]) for k in range(T)]
+        if self.depth_from == "match":  # and a window's events
+            self._pairs = [(events[k], events_right[k]) for k in range(T)]
         states = [self._state(k) for k in range(T)]
         out = {"xy": np.stack([s.xy for s in states]), "confidence": np.stack([s.confidence for s in states])}
         for key in ("depth", "disparity", "xyz_cam"):
@@ -253,16 +254,16 @@ class LearnedTracker:
             images.append(event_image(raw, self._sensor))
         return images[0], images[1]
 
-    def _match(self, images: tuple[np.ndarray, np.ndarray], xy: np.ndarray) -> np.ndarray:
+    def _match(self, events: np.ndarray, events_right: np.ndarray, xy: np.ndarray) -> np.ndarray:
         """Disparity (N,) of ``xy`` by NCC along the rows of one step's event images; NaN where none."""
-        left, right = (im.astype(np.float32) for im in images)
+        left, right = (im.astype(np.float32) for im in self._event_images(events, events_right))
         d = epipolar_disparity(left, right, xy, MATCH_PATCH, int(self.cfg.disparity_max_px), MATCH_MIN_SCORE)
         return np.where(d > 0, d, np.nan)
 
-    def _initial_disparity(self, images: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+    def _initial_disparity(self, events: np.ndarray, events_right: np.ndarray) -> np.ndarray:
         """Disparities of the queries by NCC on the event images at t0; misses take the others' median."""
         s = self._sensor
-        d = self._match(images, self._q)
+        d = self._match(events, events_right, self._q)
         ok = np.isfinite(d)
         fallback = float(np.median(d[ok])) if ok.any() else s.K[0, 0] * s.baseline / FALLBACK_DEPTH_M
         return np.where(ok, d, fallback)
@@ -338,8 +339,8 @@ class LearnedTracker:
         for i, k in enumerate(range(lo, hi)):
             self._xy[k], self._z[k], self._logit[k] = xy[i], z[i], logit[i]
         self._refined = hi
-        kept = self._images if self.cfg.stereo else self._depths  # refined steps no longer read their
-        for j in range(min(len(kept), max(0, hi - self.window))):  # map or images: a long stream keeps
+        kept = self._pairs if self.cfg.stereo else self._depths  # refined steps no longer read their
+        for j in range(min(len(kept), max(0, hi - self.window))):  # map or events: a long stream keeps
             kept[j] = None  # only a window's (the tail's included)
 
     def _state(self, k: int) -> TrackStep:
@@ -349,8 +350,8 @@ class LearnedTracker:
         conf = 1.0 / (1.0 + np.exp(-self._logit[k]))
         if self.cfg.stereo:
             disparity = z
-            if self.depth_from == "match":
-                matched = self._match(self._images[k], xy)
+            if self.depth_from == "match" and k < self._refined:
+                matched = self._match(*self._pairs[k], xy)
                 disparity = np.where(np.isfinite(matched), matched, z)
             depth = s.K[0, 0] * s.baseline / np.maximum(disparity, 0.5)
         else:
