@@ -174,10 +174,9 @@ class ETraMamba(nn.Module):
         sources = [images] if depth_maps is None else [images, depth_maps]  # the CNN's input channels
         patches = extract_patches(sources, xy.flatten(0, 1), size).unflatten(0, (B, T))
         events = patches[:, :, :, : images.shape[1]]
-        flat = events.flatten(3)
-        first = flat[:, :1].square().mean(dim=-1)  # step 0 against itself
-        later = torch.einsum("btnd,btnd->btn", flat[:, 1:], flat[:, :-1]) / flat.shape[-1]  # no product array
-        rho = torch.cat([first, later], dim=1)[..., None]
+        dims = (-3, -2, -1)
+        first = events[:, :1].square().mean(dim=dims)  # step 0 against itself
+        rho = torch.cat([first, (events[:, 1:] * events[:, :-1]).mean(dim=dims)], dim=1)[..., None]
         density = events.sum(dim=3, keepdim=True)  # summed once for every correlation below
         shifts = [shift_correlation(density, radius, pool) for radius, pool in self.cfg.shift_scales]
         rho = torch.cat([rho, *shifts], dim=-1)
