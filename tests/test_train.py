@@ -15,7 +15,7 @@ from etsim.config import validate
 from etsim.errors import EtsimError
 from etsim.train.checkpoint import load_checkpoint, load_model
 from etsim.train.config import TrainConfig
-from etsim.train.trainer import train
+from etsim.train.trainer import train, transposed
 
 TINY_MODEL = {
     "mode": "stereo",
@@ -232,6 +232,29 @@ def test_a_concat_stereo_model_from_mono_depth_weights_starts_as_the_mono_depth_
     torch.testing.assert_close(stereo.fusion[0].weight[:, :48], mono.fusion[0].weight, rtol=0, atol=0)
     assert torch.count_nonzero(stereo.fusion[0].weight[:, 48:]) == 0
     assert torch.count_nonzero(stereo.corr_mlp[0].weight[:, -5:]) == 0
+
+
+def test_transposed_batches_train_deterministically_and_resume_exactly(ci_dataset, tmp_path):
+    """Mono+depth with ``transpose``: about half the steps' coins come up, a killed run resumes to the
+    same weights, and the weights differ from a run without it (so the batches really were transposed)."""
+    assert 400 < sum(transposed(3, step) for step in range(1000)) < 600
+    assert [transposed(3, step) for step in range(6)] == [False] * 5 + [True]  # seed 3's 6 steps (3 epochs)
+    mono = {"model": _tiny_mono(tmp_path), "unroll": True, "unroll_steps": 8, "epochs": 3}
+    cfg = _config(tmp_path, ci_dataset, transpose=True, **mono)
+    full, killed, plain = tmp_path / "full", tmp_path / "killed", tmp_path / "plain"
+    train(cfg, full)
+    train(cfg, killed, stop_after=5)
+    train(cfg, killed, resume=True)
+    train(_config(tmp_path, ci_dataset, **mono), plain)
+    a, b, c = (_weights(run / "last.pt") for run in (full, killed, plain))
+    assert all(torch.equal(a[k], b[k]) for k in a)
+    assert not all(torch.equal(a[k], c[k]) for k in a)
+
+
+def _tiny_mono(tmp_path) -> str:
+    path = tmp_path / "tiny_mono.yaml"
+    path.write_text(yaml.safe_dump({**TINY_MODEL, "mode": "mono_depth"}))
+    return str(path)
 
 
 def test_resume_needs_a_run(ci_dataset, tmp_path):

@@ -18,6 +18,7 @@ from etsim.train.windows import (
     Window,
     WindowSpec,
     extrapolate_half,
+    transpose_batch,
     window_schedule,
 )
 
@@ -204,3 +205,25 @@ def test_strided_sequences_are_a_faster_camera_of_the_same_recording(ci_dataset)
         merged = fast["events"][k].numpy()
         assert (truth > 0).sum() > 1000  # the steps have events
         assert np.isclose(merged, truth, atol=1e-3).mean() > 0.999  # float16 cache; boundary events
+
+
+def test_a_transposed_batch_is_the_same_scene_with_x_and_y_swapped(ci_dataset):
+    """Every visible 3D point still projects onto its 2D track through the swapped intrinsics, the images
+    are transposed (an event at (x, y) lies at (y, x)), and transposing twice gives the batch back."""
+    spec = WindowSpec(12, 6, init_noise_px=0.0)
+    ds = TrainSequences(ci_dataset, "train", spec, stereo=False, progress=False, steps=8)  # 6 points each
+    batch = torch.utils.data.default_collate([ds[0], ds[1]])
+    out = transpose_batch(batch)
+    for b in (batch, out):  # the original satisfies the projection too: the check is not vacuous
+        X, K, visible = b["trajs_3d_cam"], b["intrinsics"], b["visibs"]
+        u = K[:, None, None, 0, 0] * X[..., 0] / X[..., 2] + K[:, None, None, 0, 2]
+        v = K[:, None, None, 1, 1] * X[..., 1] / X[..., 2] + K[:, None, None, 1, 2]
+        uv = torch.stack([u, v], -1)
+        torch.testing.assert_close(uv[visible], b["trajs_2d"][visible], atol=1e-3, rtol=0)
+    H, W = batch["events"].shape[-2:]
+    assert out["events"].shape[-2:] == (W, H) and out["events"].is_contiguous()
+    b, t, c, y, x = (batch["events"] > 0).nonzero()[0].tolist()
+    assert out["events"][b, t, c, x, y] == batch["events"][b, t, c, y, x]
+    torch.testing.assert_close(out["queries"], batch["queries"].flip(-1), atol=0, rtol=0)
+    back = transpose_batch(out)
+    assert all(torch.equal(back[k], batch[k]) for k in batch if isinstance(batch[k], torch.Tensor))

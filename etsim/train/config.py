@@ -23,6 +23,7 @@ PRESETS = (
     "small_mono_fast",
     "small_mono_fast_long",
     "small_mono_fast_longer",
+    "small_mono_transposed",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
@@ -55,6 +56,11 @@ class TrainConfig(StrictModel):
     init_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the simulated previous window")
     disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
+    transpose: bool = pydantic.Field(
+        False,
+        description="mono+depth: every batch, with probability 1/2, transposed (x and y swapped; "
+        "etsim.train.windows.transpose_batch), so that vertical motion is trained as often as horizontal",
+    )
     unroll: bool = pydantic.Field(
         False,
         description="train on whole sequences through the tracker's window schedule, each window starting "

@@ -36,7 +36,7 @@ from etsim.train.checkpoint import load_checkpoint, model_config_of, save_checkp
 from etsim.train.config import TrainConfig
 from etsim.train.transfer import stereo_from_mono
 from etsim.train.unroll import batch_to, unrolled_step, validate_sequences
-from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec
+from etsim.train.windows import LengthBatches, TrainSequences, TrainWindows, WindowSpec, transpose_batch
 
 
 @dataclass(frozen=True)
@@ -81,6 +81,14 @@ def split_scenes(root: Path, split: str, val_scenes: int) -> tuple[set[str], set
         raise EtsimError(f"{root}: split {split!r} has {len(names)} scenes; cannot hold out {val_scenes}")
     cut = len(names) - val_scenes
     return set(names[:cut]), set(names[cut:])
+
+
+def transposed(seed: int, step: int) -> bool:
+    """Whether optimiser step ``step`` trains on its batch transposed (the ``transpose`` option).
+
+    A coin drawn from ``(seed, step)``: the same in every process and after a resume.
+    """
+    return bool(np.random.default_rng((seed, step, 11)).random() < 0.5)
 
 
 def window_inputs(batch: dict[str, torch.Tensor], device: torch.device) -> tuple[WindowInputs, Targets]:
@@ -227,6 +235,8 @@ def train(
             disable=not dd.main,
         )
         for batch in bar:
+            if cfg.transpose and not model_cfg.stereo and transposed(cfg.seed, step):
+                batch = transpose_batch(batch)
             if cfg.unroll:
                 terms = unrolled_step(
                     net,

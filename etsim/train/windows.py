@@ -17,7 +17,11 @@ sequences instead, for unrolled training through the tracker's schedule (:func:`
 Augmentations, and why: point subsets and orders (points have no order, and the spatial scans must not
 learn one); random init noise (the previous window is never exact); for mono+depth a horizontal flip of
 the whole window (events, depth, template, positions, intrinsics and 3D points), which doubles the motion
-directions seen. Stereo is not flipped: a flipped rectified pair has its right camera on the left.
+directions seen; with the training config's ``transpose``, for mono+depth a whole batch transposed
+(:func:`transpose_batch`: x and y swapped), since the generated scenes move the image almost only
+sideways (small's training tracks: median 2.8 px per step along x, 0.4 along y) and a model trained on
+them follows vertical motion a step late. Stereo is neither flipped nor transposed: a flipped rectified
+pair has its right camera on the left, a transposed one its baseline along the columns.
 Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))``, so an epoch's items do
 not depend on the worker, the rank or on a resume in the middle of the epoch.
 """
@@ -411,4 +415,26 @@ def _flip(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     xyz = item["trajs_3d_cam"].clone()
     xyz[..., 0] = -xyz[..., 0]
     out["trajs_3d_cam"] = xyz
+    return out
+
+
+def transpose_batch(batch: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """A collated mono+depth batch with x and y swapped: images transposed, (x, y) -> (y, x), X <-> Y.
+
+    The camera frame's X and Y swap (a mirror, like the flip), so the intrinsics swap fx with fy and cx
+    with cy and every 3D point still projects onto its 2D track; images are made contiguous, as the
+    patch sampler reads them.
+    """
+    out = dict(batch)
+    for key in ("events", "depth", "ref_gray"):
+        out[key] = batch[key].transpose(-1, -2).contiguous()
+    for key in ("queries", "trajs_2d", "xy_init", "trajs_3d_cam"):
+        if key in batch:
+            swapped = batch[key].clone()
+            swapped[..., 0], swapped[..., 1] = batch[key][..., 1], batch[key][..., 0]
+            out[key] = swapped
+    K = batch["intrinsics"].clone()
+    K[..., 0, 0], K[..., 1, 1] = batch["intrinsics"][..., 1, 1], batch["intrinsics"][..., 0, 0]
+    K[..., 0, 2], K[..., 1, 2] = batch["intrinsics"][..., 1, 2], batch["intrinsics"][..., 0, 2]
+    out["intrinsics"] = K
     return out
