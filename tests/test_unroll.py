@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
@@ -227,3 +229,33 @@ def test_a_transposed_batch_is_the_same_scene_with_x_and_y_swapped(ci_dataset):
     torch.testing.assert_close(out["queries"], batch["queries"].flip(-1), atol=0, rtol=0)
     back = transpose_batch(out)
     assert all(torch.equal(back[k], batch[k]) for k in batch if isinstance(batch[k], torch.Tensor))
+
+
+@pytest.mark.parametrize("stereo", [False, True])
+def test_an_upside_down_item_is_the_same_scene_mirrored_in_y(ci_dataset, stereo):
+    """With ``flip_vertical`` about half the items come upside down: their visible 3D points still project
+    onto their 2D tracks (a flipped y, cy and Y), both cameras' events are flipped, and the disparities
+    stay those of the upright item (the rows of a rectified pair stay rows)."""
+    spec = WindowSpec(12, 6, init_noise_px=0.0, flip=False, flip_vertical=True)
+    flipped = TrainSequences(ci_dataset, "train", spec, stereo=stereo, progress=False, steps=8)
+    upright = TrainSequences(
+        ci_dataset, "train", replace(spec, flip_vertical=False), stereo=stereo, progress=False, steps=8
+    )
+    H = upright[0]["events"].shape[-2]
+    seen = 0
+    for i in range(len(upright)):
+        a, b = upright[i], flipped[i]
+        if torch.equal(a["events"], b["events"]):
+            continue
+        seen += 1
+        X, K, visible = b["trajs_3d_cam"], b["intrinsics"], b["visibs"]
+        uv = torch.stack(
+            [K[0, 0] * X[..., 0] / X[..., 2] + K[0, 2], K[1, 1] * X[..., 1] / X[..., 2] + K[1, 2]], -1
+        )
+        torch.testing.assert_close(uv[visible], b["trajs_2d"][visible], atol=1e-3, rtol=0)
+        torch.testing.assert_close(b["trajs_2d"][..., 1], (H - 1) - a["trajs_2d"][..., 1], atol=1e-5, rtol=0)
+        for key in ("events", "events_right") if stereo else ("events", "depth"):
+            assert torch.equal(b[key], a[key].flip(-2))
+        if stereo:
+            assert torch.equal(b["disparity"], a["disparity"])
+    assert 0 < seen < len(upright)

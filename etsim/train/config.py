@@ -24,6 +24,7 @@ PRESETS = (
     "small_mono_fast_long",
     "small_mono_fast_longer",
     "small_mono_transposed",
+    "small_mono_vflip",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
@@ -56,6 +57,9 @@ class TrainConfig(StrictModel):
     init_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the simulated previous window")
     disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
+    flip_vertical: bool = pydantic.Field(
+        False, description="vertical-flip augmentation (either mode; etsim.train.windows._flip_vertical)"
+    )
     transpose: bool = pydantic.Field(
         False,
         description="mono+depth: every batch, with probability 1/2, transposed (x and y swapped; "

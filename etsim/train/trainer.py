@@ -156,7 +156,13 @@ def train(
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
     spec = WindowSpec(
-        model_cfg.window, cfg.points, cfg.init_noise_px, cfg.disparity_noise_px, cfg.flip, model_cfg.warmup
+        model_cfg.window,
+        cfg.points,
+        cfg.init_noise_px,
+        cfg.disparity_noise_px,
+        cfg.flip,
+        model_cfg.warmup,
+        cfg.flip_vertical,
     )
     stereo = model_cfg.stereo
     common = {"stereo": stereo, "seed": cfg.seed, "progress": dd.main}

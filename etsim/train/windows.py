@@ -20,8 +20,12 @@ the whole window (events, depth, template, positions, intrinsics and 3D points),
 directions seen; with the training config's ``transpose``, for mono+depth a whole batch transposed
 (:func:`transpose_batch`: x and y swapped), since the generated scenes move the image almost only
 sideways (small's training tracks: median 2.8 px per step along x, 0.4 along y) and a model trained on
-them follows vertical motion a step late. Stereo is neither flipped nor transposed: a flipped rectified
-pair has its right camera on the left, a transposed one its baseline along the columns.
+them follows vertical motion a step late; with ``flip_vertical``, in either mode, the whole window upside
+down, since only the horizontal flip made the data symmetric: the shipped mono model (stage 9), on small's
+test split, drifts along its own -y by 0.6 px by steps 4-12 and 1.1 px by 13-99, whichever image axis it
+tracks (the split transposed moves the drift to the data's x). Stereo is neither flipped left-right nor
+transposed: a flipped rectified pair has its right camera on the left, a transposed one its baseline
+along the columns; upside down it stays rectified.
 Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))``, so an epoch's items do
 not depend on the worker, the rank or on a resume in the middle of the epoch.
 """
@@ -136,6 +140,7 @@ class WindowSpec:
     disparity_noise_px: float = 1.0
     flip: bool = True
     warmup: bool = False  # the model config's: which windows the tracker's schedule has
+    flip_vertical: bool = False
 
 
 def cache_sequences(
@@ -222,9 +227,14 @@ class _CachedSequences(torch.utils.data.Dataset):
         return out
 
     def _augmented(self, item: dict[str, torch.Tensor], rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        """``item``, for mono+depth flipped left-right with probability 1/2 when augmenting."""
+        """``item`` when augmenting, flipped with probability 1/2 each way.
+
+        Left-right for mono+depth (``flip``), upside down in either mode (``flip_vertical``).
+        """
         if self.augment and not self.stereo and self.spec.flip and rng.random() < 0.5:
-            return _flip(item)
+            item = _flip(item)
+        if self.augment and self.spec.flip_vertical and rng.random() < 0.5:
+            item = _flip_vertical(item)
         return item
 
 
@@ -414,6 +424,31 @@ def _flip(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
     out["intrinsics"] = K
     xyz = item["trajs_3d_cam"].clone()
     xyz[..., 0] = -xyz[..., 0]
+    out["trajs_3d_cam"] = xyz
+    return out
+
+
+def _flip_vertical(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
+    """The window (or sequence) upside down: images along H, y -> H-1-y, cy -> H-1-cy, Y -> -Y.
+
+    A rectified stereo pair stays one (its rows stay rows, the right camera on the right), so the
+    right events flip too and the disparities stay.
+    """
+    H = item["events"].shape[-2]
+    out = dict(item)
+    for key in ("events", "events_right", "depth", "ref_gray"):
+        if key in item:
+            out[key] = item[key].flip(-2)
+    for key in ("queries", "trajs_2d", "xy_init"):
+        if key in item:
+            xy = item[key].clone()
+            xy[..., 1] = (H - 1) - xy[..., 1]
+            out[key] = xy
+    K = item["intrinsics"].clone()
+    K[1, 2] = (H - 1) - K[1, 2]
+    out["intrinsics"] = K
+    xyz = item["trajs_3d_cam"].clone()
+    xyz[..., 1] = -xyz[..., 1]
     out["trajs_3d_cam"] = xyz
     return out
 

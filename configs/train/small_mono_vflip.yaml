@@ -1,0 +1,21 @@
+# Stage 10 of the small mono model: the stage-9 weights (checkpoints/small_mono) trained 10 epochs more as
+# stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate restarted at
+# 1e-4), with half the sequences upside down (flip_vertical). Why: only the horizontal flip made the data
+# symmetric, and on small's test split stage 9 drifts along its own -y (0.6 px by steps 4-12, 1.1 px by
+# 13-99), whichever image axis it tracks: a common drift of every feature, which a VO reads as rotation.
+model: small_mono_multiscale
+resample: true
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+time_strides: [1, 2]
+flip_vertical: true
+epochs: 10
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5
