@@ -17,16 +17,17 @@ sequences instead, for unrolled training through the tracker's schedule (:func:`
 Augmentations, and why: point subsets and orders (points have no order, and the spatial scans must not
 learn one); random init noise (the previous window is never exact); for mono+depth a horizontal flip of
 the whole window (events, depth, template, positions, intrinsics and 3D points), which doubles the motion
-directions seen; with the training config's ``transpose``, for mono+depth a whole batch transposed
-(:func:`transpose_batch`: x and y swapped), since the generated scenes move the image almost only
-sideways (small's training tracks: median 2.8 px per step along x, 0.4 along y) and a model trained on
-them follows vertical motion a step late; with ``flip_vertical``, in either mode, the whole window upside
-down, since only the horizontal flip made the data symmetric: the shipped mono model (stage 9), on small's
-test split, drifts along its own -y by 0.6 px by steps 4-12 and 1.1 px by 13-99, whichever image axis it
-tracks (the split transposed moves the drift to the data's x). Stereo is neither flipped left-right nor
-transposed: a flipped rectified pair has its right camera on the left, a transposed one its baseline
-along the columns; upside down it stays rectified.
-Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))``, so an epoch's items do
+directions seen. Two options, off by default, that the stage-10 runs tried and did not keep (README):
+``transpose``, for mono+depth a whole batch with x and y swapped (:func:`transpose_batch`), since the
+generated scenes move the image almost only sideways (small's training tracks: median 2.8 px per step
+along x, 0.4 along y) and a model trained on them follows vertical motion a step late; ``flip_vertical``,
+in either mode, the whole window upside down, since only the horizontal flip made the data symmetric and
+the shipped mono model (stage 9) drifts along its own -y on small's test split (0.6 px by steps 4-12,
+1.1 px by 13-99), whichever image axis it tracks. Stereo is neither flipped left-right nor transposed: a
+flipped rectified pair has its right camera on the left, a transposed one its baseline along the
+columns; upside down it stays rectified.
+Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))`` (the transpose coin from
+``(seed, step)``), so an epoch's items do
 not depend on the worker, the rank or on a resume in the middle of the epoch.
 """
 
