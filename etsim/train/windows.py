@@ -27,8 +27,8 @@ the shipped mono model (stage 9) drifts along its own -y on small's test split (
 flipped rectified pair has its right camera on the left, a transposed one its baseline along the
 columns; upside down it stays rectified.
 Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))`` (the transpose coin from
-``(seed, step)``), so an epoch's items do
-not depend on the worker, the rank or on a resume in the middle of the epoch.
+``(seed, step)``), so an epoch's items do not depend on the worker, the rank or on a resume in the middle
+of the epoch.
 """
 
 from __future__ import annotations
