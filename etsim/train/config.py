@@ -58,7 +58,7 @@ class TrainConfig(StrictModel):
     disparity_noise_px: float = pydantic.Field(1.0, ge=0, description="noise of the initial disparities")
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
     flip_vertical: bool = pydantic.Field(
-        False, description="vertical-flip augmentation (either mode; etsim.train.windows._flip_vertical)"
+        False, description="vertical-flip augmentation (either mode; etsim.train.windows._mirror)"
     )
     transpose: bool = pydantic.Field(
         False,

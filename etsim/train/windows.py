@@ -233,9 +233,9 @@ class _CachedSequences(torch.utils.data.Dataset):
         Left-right for mono+depth (``flip``), upside down in either mode (``flip_vertical``).
         """
         if self.augment and not self.stereo and self.spec.flip and rng.random() < 0.5:
-            item = _flip(item)
+            item = _mirror(item, 0)
         if self.augment and self.spec.flip_vertical and rng.random() < 0.5:
-            item = _flip_vertical(item)
+            item = _mirror(item, 1)
         return item
 
 
@@ -408,48 +408,29 @@ class LengthBatches(torch.utils.data.Sampler):
         return max(len(self.global_batches()) - self.skip, 0)
 
 
-def _flip(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """The window (or sequence) mirrored left-right: images along W, x -> W-1-x, cx -> W-1-cx, X -> -X."""
-    W = item["events"].shape[-1]
-    out = dict(item)
-    for key in ("events", "depth", "ref_gray"):
-        out[key] = item[key].flip(-1)
-    for key in ("queries", "trajs_2d", "xy_init"):
-        if key not in item:
-            continue
-        xy = item[key].clone()
-        xy[..., 0] = (W - 1) - xy[..., 0]
-        out[key] = xy
-    K = item["intrinsics"].clone()
-    K[0, 2] = (W - 1) - K[0, 2]
-    out["intrinsics"] = K
-    xyz = item["trajs_3d_cam"].clone()
-    xyz[..., 0] = -xyz[..., 0]
-    out["trajs_3d_cam"] = xyz
-    return out
+def _mirror(item: dict[str, torch.Tensor], axis: int) -> dict[str, torch.Tensor]:
+    """The window (or sequence) mirrored left-right (``axis`` 0) or upside down (1).
 
-
-def _flip_vertical(item: dict[str, torch.Tensor]) -> dict[str, torch.Tensor]:
-    """The window (or sequence) upside down: images along H, y -> H-1-y, cy -> H-1-cy, Y -> -Y.
-
-    A rectified stereo pair stays one (its rows stay rows, the right camera on the right), so the
-    right events flip too and the disparities stay.
+    Left-right: images along W, x -> W-1-x, cx -> W-1-cx, X -> -X; upside down the same along H, y, cy
+    and Y. The right camera's events, where there are any, mirror too: upside down a rectified pair
+    stays one (its rows stay rows, the right camera on the right) and the disparities stay; left-right
+    it would not, so :meth:`_CachedSequences._augmented` mirrors stereo upside down only.
     """
-    H = item["events"].shape[-2]
+    size = item["events"].shape[-1 - axis]
     out = dict(item)
     for key in ("events", "events_right", "depth", "ref_gray"):
         if key in item:
-            out[key] = item[key].flip(-2)
+            out[key] = item[key].flip(-1 - axis)
     for key in ("queries", "trajs_2d", "xy_init"):
         if key in item:
             xy = item[key].clone()
-            xy[..., 1] = (H - 1) - xy[..., 1]
+            xy[..., axis] = (size - 1) - xy[..., axis]
             out[key] = xy
     K = item["intrinsics"].clone()
-    K[1, 2] = (H - 1) - K[1, 2]
+    K[axis, 2] = (size - 1) - K[axis, 2]
     out["intrinsics"] = K
     xyz = item["trajs_3d_cam"].clone()
-    xyz[..., 1] = -xyz[..., 1]
+    xyz[..., axis] = -xyz[..., axis]
     out["trajs_3d_cam"] = xyz
     return out
 
