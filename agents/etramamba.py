@@ -27,6 +27,14 @@ feature's depth is the step's depth map at the refined pixel and a stereo featur
 step's event images there (``depth_from="sensor"``): the model's own depth estimate took the same
 episodes' mean drift from 30 % to 184 %. A stereo tracker needs events to match the queries, so the first
 group starts at the first step, not at reset.
+
+The tracker steps once per ``stride`` env steps, on the SBT-Max of those observations merged
+(:func:`~etsim.events.representations.merge_sbt_max`, how training's ``time_strides: [1, 2]`` shows the
+model a faster camera); the env steps between send no feature. The demo's features move 0.66 px per
+240 Hz step (median) under the pilot's smooth correction, slower than most of the training motion
+(small's tracks: median 2.8 px per step), and there the model under-follows: on small's test split its
+steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and more along x within 2 %.
+At stride 3 they move about 2 px per tracker step, and the model's windows run a third as often.
 """
 
 from __future__ import annotations
@@ -47,7 +55,7 @@ from etsim.eval.learned import LearnedTracker
 from etsim.eval.trackers import Sensor, TrackStep
 from etsim.events.config import load_event_config
 from etsim.events.pixel_model import linlog
-from etsim.events.representations import events_from_sbt
+from etsim.events.representations import events_from_sbt, merge_sbt_max
 from etsim.events.types import EVENT_DTYPE, to_us
 from etsim.models.etramamba import ETraMamba
 from etsim.render.frame import display_gray
@@ -64,6 +72,9 @@ TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
 #: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
 #: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
 DEFAULT_QUERIES = 32
+#: Env steps per tracker step (module docstring). In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
+#: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average.
+DEFAULT_STRIDE = 3
 #: Where the agent's features take their depth from (``ETraMambaAgent(depth_from=...)``).
 DEPTH_FROM = ("sensor", "model")
 
@@ -172,6 +183,8 @@ class ETraMambaAgent(Agent):
             stereo match there, stereo) or ``"model"`` (the model's estimate); see
             :class:`~etsim.eval.learned.LearnedTracker`.
         send_extrapolated: also send the extrapolated steps between windows (module docstring).
+        stride: env steps per tracker step (module docstring): the tracker steps on the SBT-Max of
+            ``stride`` observations merged, the steps between send no feature.
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.
         device: torch device of the model.
@@ -193,6 +206,7 @@ class ETraMambaAgent(Agent):
         max_depth_m: float = 50.0,
         depth_from: str = "sensor",
         send_extrapolated: bool = False,
+        stride: int = DEFAULT_STRIDE,
         events: str = "default",
         cutoff_rad_s: float = 10.0,
         device: str = "cpu",
@@ -209,13 +223,15 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
                 f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
             )
+        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
+            raise EtsimError(f"ETraMambaAgent: stride must be a positive integer, got {stride!r}")
         if depth_from not in DEPTH_FROM:
             raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_FROM}, got {depth_from!r}")
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
         self.max_features, self.n_queries, self.redetect_below = max_features, n_queries, redetect_below
         self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
         self.max_groups, self.max_depth_m, self.device = max_groups, max_depth_m, device
-        self.depth_from, self.send_extrapolated = depth_from, send_extrapolated
+        self.depth_from, self.send_extrapolated, self.stride = depth_from, send_extrapolated, stride
         sensor_cfg = load_event_config(events)
         self._contrast = (sensor_cfg.pos_thres, sensor_cfg.neg_thres)
         self._knee_dn, self.cutoff_rad_s = sensor_cfg.linlog_knee_dn, cutoff_rad_s
@@ -240,6 +256,7 @@ class ETraMambaAgent(Agent):
     def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:
         """Detect corners of the reset frame; start their tracker now (mono+depth) or at the first step."""
         self._sensor, self._t = sensor, float(info["t"])
+        self._t_obs, self._pending = self._t, []
         self._stereo = sensor.baseline is not None
         self._net = self._model(self._stereo)
         self._image = EventImage(obs["ref_gray"], self._contrast, self.cutoff_rad_s, self._knee_dn)
@@ -262,14 +279,18 @@ class ETraMambaAgent(Agent):
             self._fresh = False
             return self._action()
         t = float(info["t"])
+        self._image.update(obs["events"], t - self._t_obs)
+        self._t_obs = t
+        self._pending.append((obs["events"], obs.get("events_right")))  # the env makes new arrays each step
+        if len(self._pending) < self.stride:
+            return self._action(tracked=False)
+        left, right_sbt = (_merged([p[i] for p in self._pending]) for i in (0, 1))
+        self._pending = []
         t0_us, t1_us = to_us(self._t), to_us(t)
         depth = obs.get("depth")
-        self._image.update(obs["events"], t - self._t)
         self._t = t
-        for group in self._groups:  # the trackers take the observation's SBT-Max as it is
-            group.state = group.tracker.step(
-                obs["events"], t, depth=depth, events_right=obs.get("events_right")
-            )
+        for group in self._groups:  # the trackers take the (merged) SBT-Max as it is
+            group.state = group.tracker.step(left, t, depth=depth, events_right=right_sbt)
             group.steps += 1
             group.alive &= self._kept(group)
         self._groups = [g for g in self._groups if g.alive.any()]
@@ -277,8 +298,8 @@ class ETraMambaAgent(Agent):
         if starting or (
             self._alive() < self.redetect_below * self.n_queries and all(g.refined for g in self._groups)
         ):
-            events = events_from_sbt(obs["events"], t0_us, t1_us)  # a new tracker's init wants raw events
-            right = events_from_sbt(obs["events_right"], t0_us, t1_us) if self._stereo else None
+            events = events_from_sbt(left, t0_us, t1_us)  # a new tracker's init wants raw events
+            right = events_from_sbt(right_sbt, t0_us, t1_us) if self._stereo else None
             if starting:
                 self._start(*self._queries, self._new_ids(len(self._queries[0])), depth, events, right)
                 self._queries = None
@@ -346,14 +367,24 @@ class ETraMambaAgent(Agent):
         self._start(xy, gray, ids, depth, events, right)
         self.redetections += 1
 
-    def _action(self) -> dict[str, np.ndarray]:
-        """The features action: every alive feature, valid at its group's first step and its windows' ends."""
+    def _action(self, tracked: bool = True) -> dict[str, np.ndarray]:
+        """The features action: every alive feature, valid at its group's first step and its windows' ends.
+
+        ``tracked`` False (an env step between tracker steps): none is valid, their estimates are older.
+        """
         ids, xyz, valid = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, bool)]
         for g in self._groups:
             ids.append(g.ids[g.alive])
             xyz.append(g.state.xyz_cam[g.alive])
-            sendable = g.steps == 0 or g.tracker.fresh or (self.send_extrapolated and g.refined)
+            sendable = tracked and (g.steps == 0 or g.tracker.fresh or (self.send_extrapolated and g.refined))
             valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features
         )
+
+
+def _merged(tensors: list[np.ndarray | None]) -> np.ndarray | None:
+    """The SBT-Max of consecutive observations' windows as one (:func:`merge_sbt_max`); None stays None."""
+    if tensors[0] is None:
+        return None
+    return tensors[0] if len(tensors) == 1 else merge_sbt_max(np.stack(tensors))

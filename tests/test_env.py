@@ -88,24 +88,31 @@ def test_oracle_drifts_under_a_thousandth_of_the_path_in_closed_loop():
     assert sum(i["n_events"] for i in infos) > 1000
 
 
-def test_pose_errors_move_the_real_camera_in_closed_loop_but_not_open_loop():
-    """An agent that believes it is 5 mm to the right of where it is makes the pilot steer it left."""
+@pytest.mark.parametrize("tau", [0.0, 0.05])
+def test_pose_errors_move_the_real_camera_in_closed_loop_but_not_open_loop(tau):
+    """An agent that believes it is 5 mm to the right of where it is makes the pilot steer it left.
+
+    Deadbeat (``correction_time_s`` 0) the whole 5 mm in the first step; with a time constant ``tau`` the
+    offset closes as a first-order lag, ``5 mm (1 - exp(-n dt / tau))`` after ``n`` steps. The agent reads
+    the true pose of the present step from the sim (``info`` holds the pose of the step its action was for).
+    """
     bias = make_pose(np.eye(3), np.array([0.005, 0.0, 0.0]))  # within one step's speed limit
-    offsets = {}
+    steps, offsets = 20, {}
     for mode in ("closed_loop", "open_loop"):
-        env = make(action_mode="pose", pilot={"mode": mode}, episode_seconds=0.1)
+        env = make(action_mode="pose", pilot={"mode": mode, "correction_time_s": tau}, episode_seconds=0.1)
         _, info = env.reset(seed=0)
-        for _ in range(20):
-            T = info["T_wc_gt"] @ bias
+        sim = env.unwrapped._stream.sim
+        for _ in range(steps):
+            T = sim.camera_pose(0) @ bias
             q = Rotation.from_matrix(T[:3, :3]).as_quat()
             _, _, _, _, info = env.step(np.concatenate([T[:3, 3], q]).astype(np.float32))
-        reference = env.unwrapped.scene.trajectory.pose(info["pose_t"])
-        offsets[mode] = (np.linalg.inv(reference) @ info["T_wc_gt"])[
-            :3, 3
-        ]  # true pose in the reference frame
+        reference = env.unwrapped.scene.trajectory.pose(info["t"])
+        offsets[mode] = (np.linalg.inv(reference) @ sim.camera_pose(0))[:3, 3]  # in the reference frame
         env.close()
+    share = 1.0 if tau == 0 else 1.0 - np.exp(-steps / 240.0 / tau)
+    assert 0.0 < share <= 1.0 and (tau == 0 or share < 0.9)  # with the lag, not yet converged
     np.testing.assert_allclose(offsets["open_loop"], 0.0, atol=1e-9)
-    np.testing.assert_allclose(offsets["closed_loop"], [-0.005, 0.0, 0.0], atol=1e-4)
+    np.testing.assert_allclose(offsets["closed_loop"], [-0.005 * share, 0.0, 0.0], atol=5e-5)
 
 
 def test_bad_actions_give_clear_errors_or_the_documented_fallback():

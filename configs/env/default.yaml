@@ -24,6 +24,7 @@ pilot:
   mode: closed_loop         # closed_loop: steered from the estimated pose; open_loop: the scene's trajectory
   max_speed_m_s: 3.0
   max_angular_speed_deg_s: 360.0
+  correction_time_s: 0.25   # the estimated offset from the path is corrected with this time constant (0: in one step)
 oracle:                     # info["oracle"]: ground-truth body-attached features
   refill_below: 0.75
   border_px: 2

@@ -46,6 +46,12 @@ class PilotConfig(StrictModel):
     mode: Literal["closed_loop", "open_loop"] = "closed_loop"
     max_speed_m_s: float = Field(3.0, gt=0, description="largest commanded speed")
     max_angular_speed_deg_s: float = Field(360.0, gt=0, description="largest commanded turn rate")
+    correction_time_s: float = Field(
+        0.25,
+        ge=0,
+        description="time constant of the closed loop's correction of the estimated offset from the "
+        "reference (0: all of it in one step, deadbeat)",
+    )
 
 
 class OracleConfig(StrictModel):

@@ -4,7 +4,8 @@ One ``step`` is one tracking step (``1 / tracking_rate_hz``, 240 Hz by default).
 rendered at the adaptive rate and fed to the pixel model (:class:`etsim.events.stream.EventStream`); the
 step's events become the 10-channel SBT-Max tensor. The agent answers each observation with its tracked
 3D features (or its own pose); a VO backend (:class:`etsim.vo.odometry.FeatureOdometry`) turns them into
-the estimated pose, from which the pilot (:mod:`etsim.envs.pilot`) steers the real rig.
+the estimated pose, from which the pilot (:mod:`etsim.envs.pilot`) steers the real rig, correcting the
+estimated offset from the scene's path with a first-order lag (``pilot.correction_time_s``).
 
 Observation (``H``, ``W`` = ``config.height``, ``config.width``; a Dict):
 

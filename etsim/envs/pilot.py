@@ -5,6 +5,15 @@ Closed loop, per tracking step ``t_k -> t_{k+1}``: the waypoint is the scene tra
 ``D = inv(T_est_k) @ T_ref(t_{k+1})`` (clipped to the speed limits), and applies that body-frame motion to
 the true rig pose, ``T_true(t_{k+1}) = T_true_k @ D``. With a perfect estimate the rig follows the
 reference exactly; an estimation error moves the real camera off it. Open loop replays the trajectory.
+
+That law corrects the whole estimated offset in one step (deadbeat, ``correction_time_s: 0``): a VO
+correction of 2 cm or 1 deg becomes a 4 ms lunge of the rig, which no rig with inertia makes (in
+`office`, an agent fitted every 6th step had its rig commanded at the 3 m/s speed cap on 94 % of the
+steps, where the path flies 0.4 m/s; README, closed-loop VO). With ``correction_time_s`` ``tau > 0``
+the pilot instead flies the reference's own step ``inv(T_ref(t_k)) @ T_ref(t_{k+1})`` from where it
+believes it is, plus the share ``1 - exp(-dt / tau)`` of the estimated offset ``inv(T_est_k) @ T_ref(t_k)``:
+a first-order lag, so a constant estimation error still moves the real camera by that error, over a few
+``tau``.
 """
 
 from __future__ import annotations
@@ -61,6 +70,12 @@ def clip_motion(D: np.ndarray, max_shift_m: float, max_angle_rad: float) -> np.n
     return make_pose(Rotation.from_rotvec(rotvec).as_matrix(), shift)
 
 
+def scale_motion(D: np.ndarray, s: float) -> np.ndarray:
+    """``D`` (4, 4) with its rotation angle and translation scaled by ``s``: a share of the motion."""
+    rotvec = Rotation.from_matrix(D[:3, :3]).as_rotvec() * s
+    return make_pose(Rotation.from_rotvec(rotvec).as_matrix(), D[:3, 3] * s)
+
+
 class Pilot:
     """Commands one :class:`StepMotion` per tracking step towards the reference trajectory's next waypoint."""
 
@@ -75,7 +90,13 @@ class Pilot:
     def command(self, t0: float, t1: float, T_true: np.ndarray, T_est: np.ndarray) -> StepMotion:
         """The rig's motion from ``t0`` to ``t1`` s: towards ``reference(t1)`` as seen from ``T_est``."""
         dt = t1 - t0
-        D = invert_pose(T_est) @ self.reference.pose(t1)  # desired motion in the estimated camera frame
+        tau = self.config.correction_time_s
+        if tau == 0:  # deadbeat: the whole estimated offset in this step
+            D = invert_pose(T_est) @ self.reference.pose(t1)  # desired motion in the estimated camera frame
+        else:
+            ahead = invert_pose(self.reference.pose(t0)) @ self.reference.pose(t1)  # the reference's step
+            offset = invert_pose(T_est) @ self.reference.pose(t0)  # the reference, seen from the estimate
+            D = scale_motion(offset, -np.expm1(-dt / tau)) @ ahead
         D = clip_motion(
             D, self.config.max_speed_m_s * dt, np.radians(self.config.max_angular_speed_deg_s) * dt
         )
