@@ -94,8 +94,9 @@ class Pilot:
         if tau == 0:  # deadbeat: the whole estimated offset in this step
             D = invert_pose(T_est) @ self.reference.pose(t1)  # desired motion in the estimated camera frame
         else:
-            ahead = invert_pose(self.reference.pose(t0)) @ self.reference.pose(t1)  # the reference's step
-            offset = invert_pose(T_est) @ self.reference.pose(t0)  # the reference, seen from the estimate
+            ref0 = self.reference.pose(t0)
+            ahead = invert_pose(ref0) @ self.reference.pose(t1)  # the reference's step
+            offset = invert_pose(T_est) @ ref0  # the reference, seen from the estimate
             D = scale_motion(offset, -np.expm1(-dt / tau)) @ ahead
         D = clip_motion(
             D, self.config.max_speed_m_s * dt, np.radians(self.config.max_angular_speed_deg_s) * dt
