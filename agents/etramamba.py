@@ -9,16 +9,24 @@ Features live in *groups*, one tracker instance per set of queries started toget
 queries are Shi-Tomasi corners of the reset gray frame, its model reference. A feature is lost for good
 (its id retires) when it leaves the image, its 3D point is unusable, or, once refined, its confidence
 falls under ``min_confidence``; a group with no feature left is dropped. When fewer than
-``redetect_below`` of ``n_queries`` are alive, a new group starts at the current step on corners away
-from the alive features, with new ids. Its model reference (the query patches) is the present as the
-agent knows it: the reset frame's log intensity plus the signed events since, through a high-pass
-complementary filter (Scheerlinck et al., ACCV 2018) that forgets the ghosts of counts SBT-Max lost;
-the env gives no later gray frame. At most ``max_groups`` run: a new group beyond that takes over the
-alive features of the smallest one (same ids) and that one stops.
+``redetect_below`` of ``n_queries`` are alive, a new group starts on corners away from the alive
+features, with new ids, at the first tracker step a whole number of window strides (``w/2``) after
+every running group's start, so that all groups' windows end on the same steps. Its model reference
+(the query patches) is the present as the agent knows it: the reset frame's log intensity plus the
+signed events since, through a high-pass complementary filter (Scheerlinck et al., ACCV 2018) that
+forgets the ghosts of counts SBT-Max lost; the env gives no later gray frame. At most ``max_groups``
+run: a new group beyond that takes over the alive features of the smallest one (same ids) and that one
+stops.
 
 A feature is sent as valid at its group's first step (the query itself, 3D from the depth map or the
 stereo match) and at the steps where one of its group's windows ends (:attr:`LearnedTracker.fresh`): the
-model's own estimates. Between them the tracker holds extrapolations, ``w/2`` steps of motion ahead of
+model's own estimates. Beside other groups, a group sends only the window ends they share (not its
+queries' step, nor its warm-up windows'): the VO fits each step's features against its keyframe's, and a
+step of one group's features alone fails against a keyframe of another's, becomes the reference at the
+predicted pose, and the groups then fail in turn. In `office` (6 closed-loop episodes of 4 s) groups out
+of phase fitted 50 of about 118 sending steps, with 600 of the 960 steps predicted in gaps of up to 93
+steps; in phase, 44 of 56 and 400 steps, and with re-detection at 0.75 (:data:`DEFAULT_REDETECT_BELOW`)
+51 of 56 and 130 steps. Between them the tracker holds extrapolations, ``w/2`` steps of motion ahead of
 the evidence, and until the first refinement only the queries' positions, which would tell the VO that
 nothing moved; the VO predicts those steps and fits the next window's estimates against its keyframe.
 In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
@@ -75,6 +83,10 @@ DEFAULT_QUERIES = 32
 #: Env steps per tracker step (module docstring). In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
 #: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average.
 DEFAULT_STRIDE = 3
+#: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
+#: stage-9 weights, groups in phase) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average: at 0.5
+#: the new group's first window end came when the old one had fewer features left than the VO needs.
+DEFAULT_REDETECT_BELOW = 0.75
 #: Where the agent's features take their depth from (``ETraMambaAgent(depth_from=...)``).
 DEPTH_FROM = ("sensor", "model")
 
@@ -198,7 +210,7 @@ class ETraMambaAgent(Agent):
         *,
         max_features: int = 64,
         n_queries: int = DEFAULT_QUERIES,
-        redetect_below: float = 0.5,
+        redetect_below: float = DEFAULT_REDETECT_BELOW,
         min_confidence: float = 0.3,
         min_distance_px: float = 5.0,
         border_px: int = 8,
@@ -295,9 +307,8 @@ class ETraMambaAgent(Agent):
             group.alive &= self._kept(group)
         self._groups = [g for g in self._groups if g.alive.any()]
         starting = self._queries is not None  # stereo: the first group starts with the first events
-        if starting or (
-            self._alive() < self.redetect_below * self.n_queries and all(g.refined for g in self._groups)
-        ):
+        in_phase = all(g.refined and g.steps % g.tracker.stride == 0 for g in self._groups)
+        if starting or (self._alive() < self.redetect_below * self.n_queries and in_phase):
             events = events_from_sbt(left, t0_us, t1_us)  # a new tracker's init wants raw events
             right = events_from_sbt(right_sbt, t0_us, t1_us) if self._stereo else None
             if starting:
@@ -370,13 +381,17 @@ class ETraMambaAgent(Agent):
     def _action(self, tracked: bool = True) -> dict[str, np.ndarray]:
         """The features action: every alive feature, valid at its group's first step and its windows' ends.
 
+        Beside other groups a group's features are valid only at the window ends all share (module doc).
         ``tracked`` False (an env step between tracker steps): none is valid, their estimates are older.
         """
         ids, xyz, valid = [np.zeros(0, np.int64)], [np.zeros((0, 3))], [np.zeros(0, bool)]
+        solo = len(self._groups) == 1
         for g in self._groups:
             ids.append(g.ids[g.alive])
             xyz.append(g.state.xyz_cam[g.alive])
-            sendable = tracked and (g.steps == 0 or g.tracker.fresh or (self.send_extrapolated and g.refined))
+            beat = g.tracker.fresh and (g.steps + 1) % g.tracker.stride == 0  # every group's window ends
+            own = beat or (solo and (g.steps == 0 or g.tracker.fresh))
+            sendable = tracked and (own or (self.send_extrapolated and g.refined))
             valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features

@@ -228,6 +228,37 @@ def test_lost_features_are_redetected_with_new_ids(checkpoints):
     assert first and later and min(later) > max(first)  # the re-detected features have new ids
 
 
+def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoints, monkeypatch):
+    """Half the first group is lost at its first refinement (step 2; window 6, stride 3): the new group
+    starts at step 3, a whole window stride after the first group's start, not at once, so both groups'
+    windows end at steps 5, 8 and 11, each of which sends both groups' features; the new group's
+    queries' step sends nothing, which would leave the VO a step of new ids only."""
+    real = ETraMambaAgent._kept
+
+    def kept(self, group):
+        keep = real(self, group)
+        if group.ids[0] == 1 and group.steps == 2:
+            keep[1::2] = False
+        return keep
+
+    monkeypatch.setattr(ETraMambaAgent, "_kept", kept)
+    agent = _agent(checkpoints["mono_depth"], n_queries=16, redetect_below=0.75)
+    alive, act = [], agent.act
+
+    def recording_act(obs, info):
+        action = act(obs, info)
+        alive.append([set(g.ids[g.alive].tolist()) for g in agent._groups])
+        return action
+
+    agent.act = recording_act
+    per_step = _check_ids(_actions("etsim/EventVO-v0", agent, 0.05))
+    assert agent.redetections == 1
+    assert [len(groups) for groups in alive] == [1, 1, 1] + [2] * 9
+    assert [len(ids) for ids in per_step[:3]] == [16, 0, 8]
+    assert [k for k, ids in enumerate(per_step) if ids and k >= 3] == [5, 8, 11]
+    assert all(per_step[k] == set().union(*alive[k]) for k in (5, 8, 11))
+
+
 def test_a_stride_steps_the_tracker_on_merged_observations(checkpoints, monkeypatch):
     """stride 2: the tracker steps at every 2nd env step on the SBT-Max of the two observations merged,
     and the features are valid at the queries' step and where its windows end (window 6: its steps 2
