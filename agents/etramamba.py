@@ -23,12 +23,13 @@ stereo match) and at the steps where one of its group's windows ends (:attr:`Lea
 model's own estimates. Beside other groups, a group sends only the window ends they share (not its
 queries' step, nor its warm-up windows'): the VO fits each step's features against its keyframe's, and a
 step of one group's features alone fails against a keyframe of another's, becomes the reference at the
-predicted pose, and the groups then fail in turn. In `office` (6 closed-loop episodes of 4 s) groups out
-of phase fitted 50 of about 118 sending steps, with 600 of the 960 steps predicted in gaps of up to 93
-steps; in phase, 44 of 56 and 400 steps, and with re-detection at 0.75 (:data:`DEFAULT_REDETECT_BELOW`)
-51 of 56 and 130 steps. Between them the tracker holds extrapolations, ``w/2`` steps of motion ahead of
-the evidence, and until the first refinement only the queries' positions, which would tell the VO that
-nothing moved; the VO predicts those steps and fits the next window's estimates against its keyframe.
+predicted pose, and the groups then fail in turn. In `office` (6 closed-loop episodes of 4 s, stride 3)
+groups out of phase fitted 50 of about 118 sending steps, with 600 of the 960 steps predicted in gaps
+of up to 93 steps; in phase, 42 of 56 and 400 steps, and with re-detection at 0.75
+(:data:`DEFAULT_REDETECT_BELOW`) 51 of 56 and 130 steps. Between them the tracker holds extrapolations,
+``w/2`` steps of motion ahead of the evidence, and until the first refinement only the queries'
+positions, which would tell the VO that nothing moved; the VO predicts those steps and fits the next
+window's estimates against its keyframe.
 In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
 features were 8 px from the truth (median first-sight error), the refined ones' 2 px. A mono+depth
 feature's depth is the step's depth map at the refined pixel and a stereo feature's the NCC match of the
@@ -42,7 +43,7 @@ model a faster camera); the env steps between send no feature. The demo's featur
 240 Hz step (median) under the pilot's smooth correction, slower than most of the training motion
 (small's tracks: median 2.8 px per step), and there the model under-follows: on small's test split its
 steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and more along x within 2 %.
-At stride 3 they move about 2 px per tracker step, and the model's windows run a third as often.
+At stride 4 they move about 2.6 px per tracker step, and the model's windows run a quarter as often.
 """
 
 from __future__ import annotations
@@ -81,11 +82,14 @@ TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
 #: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
 DEFAULT_QUERIES = 32
 #: Env steps per tracker step (module docstring). In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
-#: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average.
-DEFAULT_STRIDE = 3
+#: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average
+#: with the groups out of phase; in phase (re-detection at 0.75, another machine) strides 3, 4 and 5 drifted
+#: 6.4, 4.8 and 5.7 %, and on `tabletop` (3 episodes, not used for the choice) strides 2-6 drifted 19.2,
+#: 10.1, 6.8, 5.4 and 5.3 %.
+DEFAULT_STRIDE = 4
 #: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
-#: stage-9 weights, groups in phase) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average: at 0.5
-#: the new group's first window end came when the old one had fewer features left than the VO needs.
+#: stage-9 weights, groups in phase, stride 3) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average:
+#: at 0.5 the new group's first window end came when the old one had fewer features left than the VO needs.
 DEFAULT_REDETECT_BELOW = 0.75
 #: Where the agent's features take their depth from (``ETraMambaAgent(depth_from=...)``).
 DEPTH_FROM = ("sensor", "model")
