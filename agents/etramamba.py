@@ -84,8 +84,8 @@ DEFAULT_QUERIES = 32
 #: Env steps per tracker step (module docstring). In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
 #: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average
 #: with the groups out of phase; in phase (re-detection at 0.75, another machine) strides 3, 4 and 5 drifted
-#: 6.4, 4.8 and 5.7 %, and on `tabletop` (3 episodes, not used for the choice) strides 2-6 drifted 19.2,
-#: 10.1, 6.8, 5.4 and 5.3 %.
+#: 6.4, 4.8 and 5.7 %; on `tabletop` (3 episodes; they prompted the larger strides, `office` chose among
+#: them) strides 2-6 drifted 19.2, 10.1, 6.8, 5.4 and 5.3 %.
 DEFAULT_STRIDE = 4
 #: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
 #: stage-9 weights, groups in phase, stride 3) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average:

@@ -229,7 +229,7 @@ def test_lost_features_are_redetected_with_new_ids(checkpoints):
 
 
 def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoints, monkeypatch):
-    """Half the first group is lost at its first refinement (step 2; window 6, stride 3): the new group
+    """Half the first group is lost at its first refinement (step 2; window 6, window stride 3): the new group
     starts at step 3, a whole window stride after the first group's start, not at once, so both groups'
     windows end at steps 5, 8 and 11, each of which sends both groups' features; the new group's
     queries' step sends nothing, which would leave the VO a step of new ids only."""
