@@ -38,12 +38,13 @@ episodes' mean drift from 30 % to 184 %. A stereo tracker needs events to match 
 group starts at the first step, not at reset.
 
 The tracker steps once per ``stride`` env steps, on the SBT-Max of those observations merged
-(:func:`~etsim.events.representations.merge_sbt_max`, how training's ``time_strides: [1, 2]`` shows the
-model a faster camera); the env steps between send no feature. The demo's features move 0.66 px per
-240 Hz step (median) under the pilot's smooth correction, slower than most of the training motion
-(small's tracks: median 2.8 px per step), and there the model under-follows: on small's test split its
-steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and more along x within 2 %.
-At stride 4 they move about 2.6 px per tracker step, and the model's windows run a quarter as often.
+(:func:`~etsim.events.representations.merge_sbt_max`, observation by observation; how training's
+``time_strides: [1, 2]`` shows the model a faster camera); the env steps between send no feature. The
+demo's features move 0.66 px per 240 Hz step (median) under the pilot's smooth correction, slower than
+most of the training motion (small's tracks: median 2.8 px per step), and there the model under-follows:
+on small's test split its steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and
+more along x within 2 %. At stride 4 they move about 2.6 px per tracker step, and the model's windows run
+a quarter as often.
 """
 
 from __future__ import annotations
@@ -60,11 +61,11 @@ import torch
 from agents.base import Agent, features_action
 from agents.detection import corners, free_mask
 from etsim.errors import EtsimError
-from etsim.eval.learned import LearnedTracker
+from etsim.eval.learned import BlockPool, LearnedTracker
 from etsim.eval.trackers import Sensor, TrackStep
 from etsim.events.config import load_event_config
 from etsim.events.pixel_model import linlog
-from etsim.events.representations import events_from_sbt, merge_sbt_max
+from etsim.events.representations import accumulate_sbt_max, events_from_sbt
 from etsim.events.types import EVENT_DTYPE, to_us
 from etsim.models.etramamba import ETraMamba
 from etsim.render.frame import display_gray
@@ -137,17 +138,15 @@ class EventImage:
         return np.clip(dn / 255.0, 0.0, 1.0).astype(np.float32)
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=True, parallel=True)
 def _integrate(
     log: np.ndarray, tensor: np.ndarray, mean: float, decay: float, c_on: float, c_off: float
 ) -> None:
-    """:meth:`EventImage.update` in place, one pass per row (numpy's took 0.8 ms a step at 346 x 260)."""
+    """:meth:`EventImage.update` in place, rows in parallel (numpy's took 0.8 ms a step at 346 x 260)."""
     channels, H, W = tensor.shape
-    on = np.zeros(W, np.int64)
-    off = np.zeros(W, np.int64)
-    for y in range(H):
-        on[:] = 0
-        off[:] = 0
+    for y in numba.prange(H):
+        on = np.zeros(W, np.int64)
+        off = np.zeros(W, np.int64)
         for c in range(channels):
             counts = on if c % 2 else off  # SBT-Max interleaves OFF (even) and ON (odd) bins
             row = tensor[c, y]
@@ -252,6 +251,8 @@ class ETraMambaAgent(Agent):
         self._contrast = (sensor_cfg.pos_thres, sensor_cfg.neg_thres)
         self._knee_dn, self.cutoff_rad_s = sensor_cfg.linlog_knee_dn, cutoff_rad_s
         self._models: dict[Path, ETraMamba] = {}
+        self._blocks = BlockPool()  # the trackers' step buffers, reused as groups come and go
+        self._groups: list[_Group] = []
         #: Re-detections of the episode so far (new groups after the first), for logs and tests.
         self.redetections = 0
 
@@ -272,11 +273,11 @@ class ETraMambaAgent(Agent):
     def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:
         """Detect corners of the reset frame; start their tracker now (mono+depth) or at the first step."""
         self._sensor, self._t = sensor, float(info["t"])
-        self._t_obs, self._pending = self._t, []
+        self._t_obs, self._parts, self._merging = self._t, 0, (None, None)
         self._stereo = sensor.baseline is not None
         self._net = self._model(self._stereo)
         self._image = EventImage(obs["ref_gray"], self._contrast, self.cutoff_rad_s, self._knee_dn)
-        self._groups: list[_Group] = []
+        self._drop(self._groups)
         self._next_id, self.redetections = 1, 0
         mask = free_mask(obs["ref_gray"].shape, np.zeros((0, 2)), 0, self.border_px)
         xy = corners(display_gray(obs["ref_gray"]), self.n_queries, self.min_distance_px, mask)
@@ -297,11 +298,9 @@ class ETraMambaAgent(Agent):
         t = float(info["t"])
         self._image.update(obs["events"], t - self._t_obs)
         self._t_obs = t
-        self._pending.append((obs["events"], obs.get("events_right")))  # the env makes new arrays each step
-        if len(self._pending) < self.stride:
+        if (merged := self._merge(obs)) is None:
             return self._action(tracked=False)
-        left, right_sbt = (_merged([p[i] for p in self._pending]) for i in (0, 1))
-        self._pending = []
+        left, right_sbt = merged
         t0_us, t1_us = to_us(self._t), to_us(t)
         depth = obs.get("depth")
         self._t = t
@@ -309,7 +308,7 @@ class ETraMambaAgent(Agent):
             group.state = group.tracker.step(left, t, depth=depth, events_right=right_sbt)
             group.steps += 1
             group.alive &= self._kept(group)
-        self._groups = [g for g in self._groups if g.alive.any()]
+        self._drop([g for g in self._groups if not g.alive.any()])
         starting = self._queries is not None  # stereo: the first group starts with the first events
         in_phase = all(g.refined and g.steps % g.tracker.stride == 0 for g in self._groups)
         if starting or (self._alive() < self.redetect_below * self.n_queries and in_phase):
@@ -323,6 +322,29 @@ class ETraMambaAgent(Agent):
         return self._action()
 
     # -- internals --------------------------------------------------------------------------------
+
+    def _merge(self, obs: dict[str, np.ndarray]) -> tuple[np.ndarray, np.ndarray | None] | None:
+        """Merge the observation's SBT-Max tensors into the tracker step's; its pair once ``stride`` are in.
+
+        Each tracker step gets new arrays (the tracker keeps them until its window runs), as the env
+        makes new ones each step (stride 1 passes them on as they are).
+        """
+        pair = (obs["events"], obs.get("events_right"))
+        if self.stride == 1:
+            return pair
+        if self._parts == 0:
+            self._merging = tuple(None if x is None else np.zeros(x.shape, np.float32) for x in pair)
+        for out, x in zip(self._merging, pair, strict=True):
+            if out is not None:
+                accumulate_sbt_max(out, x, self._parts, self.stride)
+        self._parts = (self._parts + 1) % self.stride
+        return self._merging if self._parts == 0 else None
+
+    def _drop(self, groups: list[_Group]) -> None:
+        """Stop these groups: their trackers end, their step buffers go back to the pool."""
+        for g in groups:
+            g.tracker.close()
+        self._groups = [g for g in self._groups if all(g is not d for d in groups)]
 
     def _new_ids(self, n: int) -> np.ndarray:
         """``n`` ids never used in this episode."""
@@ -341,7 +363,7 @@ class ETraMambaAgent(Agent):
     ) -> None:
         """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference."""
         source = "model" if self.depth_from == "model" else "match" if self._stereo else "map"
-        tracker = LearnedTracker(self._net, device=self.device, depth_from=source)
+        tracker = LearnedTracker(self._net, device=self.device, depth_from=source, pool=self._blocks)
         state = tracker.init(xy, ref, self._t, self._sensor, depth=depth, events=events, events_right=right)
         group = _Group(tracker, ids, np.ones(len(ids), bool), state)
         group.alive &= self._kept(group)
@@ -377,7 +399,8 @@ class ETraMambaAgent(Agent):
         xy, ids = new, self._new_ids(len(new))
         while len(self._groups) >= self.max_groups:
             smallest = min(range(len(self._groups)), key=lambda i: int(self._groups[i].alive.sum()))
-            g = self._groups.pop(smallest)
+            g = self._groups[smallest]
+            self._drop([g])
             xy, ids = np.concatenate([g.state.xy[g.alive], xy]), np.concatenate([g.ids[g.alive], ids])
         self._start(xy, gray, ids, depth, events, right)
         self.redetections += 1
@@ -400,10 +423,3 @@ class ETraMambaAgent(Agent):
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features
         )
-
-
-def _merged(tensors: list[np.ndarray | None]) -> np.ndarray | None:
-    """The SBT-Max of consecutive observations' windows as one (:func:`merge_sbt_max`); None stays None."""
-    if tensors[0] is None:
-        return None
-    return tensors[0] if len(tensors) == 1 else merge_sbt_max(np.stack(tensors))

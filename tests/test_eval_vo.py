@@ -259,6 +259,25 @@ def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoi
     assert all(per_step[k] == set().union(*alive[k]) for k in (5, 8, 11))
 
 
+def test_the_agents_trackers_hand_their_step_buffers_on(checkpoints, monkeypatch):
+    """One group at most: each re-detection ends the old tracker, whose buffers the new one takes, and a
+    second episode makes none either; two blocks in all (events, depth) where each tracker made two."""
+    real = ETraMambaAgent._kept
+
+    def kept(self, group):
+        keep = real(self, group)
+        if group.ids[0] == 1 and group.steps == 2:
+            keep[1::2] = False
+        return keep
+
+    monkeypatch.setattr(ETraMambaAgent, "_kept", kept)
+    agent = _agent(checkpoints["mono_depth"], n_queries=16, redetect_below=0.75, max_groups=1)
+    for _ in range(2):
+        _check_ids(_actions("etsim/EventVO-v0", agent, 0.03))
+        assert agent.redetections >= 1  # the new group takes over id 1, which loses half again
+    assert agent._blocks.allocated == 2
+
+
 def test_a_stride_steps_the_tracker_on_merged_observations(checkpoints, monkeypatch):
     """stride 2: the tracker steps at every 2nd env step on the SBT-Max of the two observations merged,
     and the features are valid at the queries' step and where its windows end (window 6: its steps 2

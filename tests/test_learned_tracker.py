@@ -10,7 +10,7 @@ import torch
 
 from etsim.cli.main import main
 from etsim.errors import ConfigError, EtsimError
-from etsim.eval.learned import LearnedTracker, StepBuffer
+from etsim.eval.learned import BlockPool, LearnedTracker, StepBuffer
 from etsim.eval.trackers import Sensor
 from etsim.eval.tracking_eval import resolve_methods
 from etsim.events.types import make_events
@@ -303,6 +303,42 @@ def test_step_buffer_windows_are_the_appended_steps():
         buffer.window(20, 24)
     with pytest.raises(EtsimError, match="at least twice keep"):
         StepBuffer(keep=4, capacity=7)
+
+
+def test_a_released_buffers_block_serves_the_next_buffer_of_its_shape():
+    pool = BlockPool()
+    first = StepBuffer(keep=2, capacity=4, pool=pool)
+    first.append(torch.ones(3))
+    block = first.window(0, 1).data_ptr()
+    first.release()
+    assert len(first) == 0
+    second = StepBuffer(keep=2, capacity=4, pool=pool)
+    second.append(torch.full((3,), 2.0))
+    assert second.window(0, 1).data_ptr() == block
+    torch.testing.assert_close(second.window(0, 1), torch.full((1, 3), 2.0))  # the new step, not the old
+    third = StepBuffer(keep=2, capacity=4, pool=pool)  # the block is taken: a new one
+    third.append(torch.zeros(3))
+    other = StepBuffer(keep=2, capacity=4, pool=pool)  # another shape: its own block
+    other.append(torch.zeros(5))
+    assert third.window(0, 1).data_ptr() != block and pool.allocated == 3
+
+
+def test_a_closed_tracker_gives_its_buffers_back_and_steps_no_more():
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7, window=4)
+    sensor, gray, depth = Sensor(K, W, H), np.zeros((H, W), np.float32), np.ones((H, W), np.float32)
+    frame = np.zeros((10, H, W), np.float32)
+    pool = BlockPool()
+    model = ETraMamba(cfg)
+    for _ in range(3):  # each stream runs a window, then ends: one event and one depth block in all
+        tracker = LearnedTracker(model, depth_from="map", pool=pool)
+        tracker.init(np.array([[20.0, 20.0]]), gray, 0.0, sensor, depth=depth, events=frame)
+        for k in range(1, 4):  # window 4: its first whole window ends at step 3
+            tracker.step(frame, k / 240, depth=depth)
+        assert tracker.fresh
+        tracker.close()
+    assert pool.allocated == 2
+    with pytest.raises(EtsimError, match=r"step\(\) called before init\(\)"):
+        tracker.step(frame, 1.0, depth=depth)
 
 
 def test_long_stream_windows_get_each_steps_own_inputs():

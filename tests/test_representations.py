@@ -8,6 +8,7 @@ import pytest
 from etsim.errors import ConfigError, EtsimError
 from etsim.events.representations import (
     REPRESENTATIONS,
+    accumulate_sbt_max,
     event_frame,
     event_frame_bgr,
     event_frame_gray,
@@ -178,6 +179,26 @@ def test_merged_sbt_max_is_the_sbt_max_of_the_whole_span(s):
     merged = merge_sbt_max(parts)
     np.testing.assert_allclose(merged, sbt_max(events, 0, 1000 * s, H, W), rtol=0, atol=1e-6)
     assert (merged > 0).sum() < (parts > 0).sum()  # a cell keeps one event of the s it may have had
+
+
+def test_windows_accumulated_in_any_order_are_the_sbt_max_of_the_whole_span():
+    """accumulate_sbt_max window by window (out of order) = sbt_max over the span, and the same bits
+    whatever the order."""
+    s = 4
+    events = random_events(500, 1000 * s, seed=7)
+    events = events[events["t"] % 1000 != 0]
+    parts = [sbt_max(events, 1000 * i, 1000 * (i + 1), H, W) for i in range(s)]
+    shuffled, ordered = np.zeros_like(parts[0]), np.zeros_like(parts[0])
+    for i in (2, 0, 3, 1):
+        accumulate_sbt_max(shuffled, parts[i], i, s)
+    for i in range(s):
+        accumulate_sbt_max(ordered, parts[i], i, s)
+    np.testing.assert_allclose(shuffled, sbt_max(events, 0, 1000 * s, H, W), rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(shuffled, ordered)
+    with pytest.raises(EtsimError, match=r"window index must be in \[0, 4\), got 4"):
+        accumulate_sbt_max(ordered, parts[0], 4, s)
+    with pytest.raises(EtsimError, match=r"out must be a C-contiguous float32 array of the window's shape"):
+        accumulate_sbt_max(ordered[:, :-1], parts[0], 0, s)
 
 
 def test_empty_window_gives_zeros():

@@ -38,18 +38,46 @@ MATCH_PATCH, MATCH_MIN_SCORE = 21, 0.5
 FALLBACK_DEPTH_M = 2.0
 
 
+class BlockPool:
+    """Blocks of released :class:`StepBuffer` s, handed to the next buffer of the same shape.
+
+    A block above glibc's mmap threshold (32 MiB; a small_mono tracker's event buffer is 130 MB at 346 x
+    260) is mapped fresh for each new buffer, and each of its pages faults in on first write. The E-TraMamba
+    agent starts a tracker per re-detection: over a 2 s episode in `office` that was 200,000 page faults
+    and 0.36 s of copying steps in, 0.07 s with one pool for the agent's trackers.
+    """
+
+    def __init__(self) -> None:
+        self._free: dict[tuple, list[torch.Tensor]] = {}
+        #: Blocks made so far (the others were released ones handed on).
+        self.allocated = 0
+
+    def take(self, shape: tuple[int, ...], like: torch.Tensor) -> torch.Tensor:
+        """An uninitialised block of ``shape`` with ``like``'s dtype and device: a released one if any."""
+        free = self._free.get((tuple(shape), like.dtype, like.device))
+        if free:
+            return free.pop()
+        self.allocated += 1
+        return like.new_empty(shape)
+
+    def give(self, block: torch.Tensor) -> None:
+        """Keep ``block`` for a later :meth:`take`; its owner no longer reads it."""
+        self._free.setdefault((tuple(block.shape), block.dtype, block.device), []).append(block)
+
+
 class StepBuffer:
     """Per-step tensors of one shape in one block, so that the steps of a window are a view of it.
 
     It holds ``capacity`` steps; appending to a full buffer first moves its last ``keep`` steps to the
     front: one copy of ``keep`` steps per ``capacity - keep`` appended, where stacking each window copied
-    the whole window every stride (a small_mono window's left events are 43 MB at 346 x 260).
+    the whole window every stride (a small_mono window's left events are 43 MB at 346 x 260). With a
+    ``pool`` the block comes from it and goes back to it on :meth:`release`.
     """
 
-    def __init__(self, keep: int, capacity: int):
+    def __init__(self, keep: int, capacity: int, pool: BlockPool | None = None):
         if capacity < 2 * keep:
             raise EtsimError(f"StepBuffer: capacity {capacity} must be at least twice keep {keep}")
-        self.keep, self.capacity = keep, capacity
+        self.keep, self.capacity, self.pool = keep, capacity, pool
         self._data: torch.Tensor | None = None
         self._first = 0  # the step in slot 0
         self._count = 0  # steps appended
@@ -60,7 +88,8 @@ class StepBuffer:
     def append(self, x: torch.Tensor) -> None:
         """Add the next step's tensor (copied in)."""
         if self._data is None:
-            self._data = x.new_empty((self.capacity, *x.shape))
+            shape = (self.capacity, *x.shape)
+            self._data = self.pool.take(shape, x) if self.pool is not None else x.new_empty(shape)
         slot = self._count - self._first
         if slot == self.capacity:  # the moved steps and their new slots do not overlap (capacity >= 2 keep)
             self._data[: self.keep] = self._data[slot - self.keep : slot]
@@ -76,6 +105,12 @@ class StepBuffer:
             )
         return self._data[lo - self._first : hi - self._first]
 
+    def release(self) -> None:
+        """Give the block back to the pool (if any) and hold no step."""
+        if self._data is not None and self.pool is not None:
+            self.pool.give(self._data)
+        self._data, self._first, self._count = None, 0, 0
+
 
 class LearnedTracker:
     """The streaming E-TraMamba tracker (mono+depth or stereo, per the model's config)."""
@@ -86,6 +121,7 @@ class LearnedTracker:
         name: str = "etramamba",
         device: str | torch.device = "cpu",
         depth_from: str = "model",
+        pool: BlockPool | None = None,
     ):
         """Wrap ``model`` (put in eval mode on ``device``); ``depth_from`` picks where 3D comes from.
 
@@ -95,7 +131,8 @@ class LearnedTracker:
         event images at its refined pixel (``"match"``, as klt+stereo does), the model's disparity where
         the match fails; unrefined steps keep the extrapolation of the model's either way (the two
         event images and the match cost about 10 ms a step at 346 x 260, so a stream makes them only
-        for the steps a window refines).
+        for the steps a window refines). ``pool``: where the step buffers' blocks come from and go
+        back to on :meth:`close` (shared by trackers that come and go, as the agent's groups).
         """
         self.model, self.name = model.eval(), name
         self.cfg = model.cfg
@@ -110,6 +147,8 @@ class LearnedTracker:
         self.window, self.stride = self.cfg.window, self.cfg.window // 2
         self._sensor: Sensor | None = None
         self._t: float | None = None
+        self._pool = pool
+        self._frames = self._aux = None
 
     def init(
         self,
@@ -134,13 +173,14 @@ class LearnedTracker:
                 raise EtsimError(f"{self.name}: the stereo model needs Sensor.baseline and events_right")
         elif depth is None:
             raise EtsimError(f"{self.name}: the mono+depth model needs a depth map at every step")
+        self.close()  # a tracker started again gives its old buffers back first
         self._sensor, self._t = sensor, float(t0)
         self._q, self._gray = q, gray
         self._times, self._raw = [float(t0)], [(events, events_right)]
         # per step, apart so that a window of each is contiguous (the patch sampler reads it in place):
         # the left event channels (C, H, W) and the normalised depth (1, H, W) or right events
-        self._frames = StepBuffer(self.window, 3 * self.window)
-        self._aux = StepBuffer(self.window, 3 * self.window)
+        self._frames = StepBuffer(self.window, 3 * self.window, self._pool)
+        self._aux = StepBuffer(self.window, 3 * self.window, self._pool)
         self._depths = [self._depth(depth)] if not self.cfg.stereo else []
         self._pairs = [(events, events_right)] if self.depth_from == "match" else []  # each step's, as given
         n = len(q)
@@ -149,6 +189,14 @@ class LearnedTracker:
         self._logit = [np.zeros(n)]
         self._refined = 0  # steps [0, refined) hold refined estimates
         return self._state(0)
+
+    def close(self) -> None:
+        """End the stream: the step buffers go back to the pool; ``step`` needs a new ``init``."""
+        for buffer in (self._frames, self._aux):
+            if buffer is not None:
+                buffer.release()
+        self._frames = self._aux = None
+        self._t = None
 
     @property
     def refined(self) -> bool:

@@ -92,6 +92,10 @@ def sbt_max(events: np.ndarray, t0: int, t1: int, height: int, width: int, bins:
     return out.reshape(2 * bins, height, width)
 
 
+#: Pixels per task of :func:`accumulate_sbt_max`'s parallel loop.
+MERGE_BLOCK = 8192
+
+
 def merge_sbt_max(tensors: np.ndarray) -> np.ndarray:
     """The SBT-Max (2 B, H, W) of ``s`` consecutive equal windows from their tensors (s, 2 B, H, W).
 
@@ -99,36 +103,51 @@ def merge_sbt_max(tensors: np.ndarray) -> np.ndarray:
     ``v`` of window ``i`` is the time ``(i + v) / s`` of the merged one (float32), and each cell keeps the
     maximum, as :func:`sbt_max` of the whole span does. Exact, except for an event exactly at an inner
     window's start, which that window stores as 0 (empty). Lets training see a camera ``s`` times faster
-    from the same data, and the E-TraMamba agent step its tracker every ``s`` env steps. Compiled (numba,
-    one thread): 0.7 ms for three 346 x 260 tensors, where numpy's ``where`` and ``max`` over the stacked
-    bins took 5.9 ms, a fifth of the agent's time per env step at stride 3.
+    from the same data, and the E-TraMamba agent step its tracker every ``s`` env steps (window by window,
+    :func:`accumulate_sbt_max`).
     """
-    tensors = np.ascontiguousarray(tensors, dtype=np.float32)
+    tensors = np.asarray(tensors)
     out = np.zeros(tensors.shape[1:], np.float32)
-    _merge_rows(tensors, out)
+    for i, tensor in enumerate(tensors):
+        accumulate_sbt_max(out, tensor, i, len(tensors))
     return out
 
 
-@numba.njit(cache=True)
-def _merge_rows(tensors: np.ndarray, out: np.ndarray) -> None:
-    """:func:`merge_sbt_max` into ``out`` (2 B, H, W) of zeros, row by row."""
-    s, C, H, W = tensors.shape
+def accumulate_sbt_max(out: np.ndarray, tensor: np.ndarray, i: int, s: int) -> None:
+    """Merge window ``i`` (of ``s``) of :func:`merge_sbt_max` into ``out`` (2 B, H, W), in place.
+
+    ``out`` starts as zeros; after windows ``0 .. s-1`` in any order it is ``merge_sbt_max`` of them,
+    bit for bit. Compiled (numba, one pass over the window, no stacking): the agent merges each
+    observation as it arrives, where stacking four 346 x 260 tensors and merging them took 6 ms.
+    """
+    if not 0 <= i < s:
+        raise EtsimError(f"accumulate_sbt_max: window index must be in [0, {s}), got {i}")
+    if out.dtype != np.float32 or not out.flags.c_contiguous or out.shape != tensor.shape:
+        raise EtsimError(
+            f"accumulate_sbt_max: out must be a C-contiguous float32 array of the window's shape "
+            f"{tensor.shape}, got {out.dtype} {out.shape}"
+        )
+    if out.ndim != 3 or out.shape[0] % 2:
+        raise EtsimError(f"accumulate_sbt_max: an SBT-Max tensor is (2 B, H, W), got {out.shape}")
+    _accumulate(out, np.ascontiguousarray(tensor, dtype=np.float32), i, s)
+
+
+@numba.njit(cache=True, parallel=True)
+def _accumulate(out: np.ndarray, tensor: np.ndarray, i: int, s: int) -> None:
+    """:func:`accumulate_sbt_max`: window ``i``'s bin ``bb`` is a part of merged bin ``(i B + bb) // s``."""
+    C = tensor.shape[0]
     bins = C // 2
-    scale = np.float32(s)
-    for y in range(H):
-        for c in range(C):
-            b, p = c // 2, c % 2
-            row = out[c, y]
-            for j in range(s):  # the merged bin's j-th part: window i's bin bb, in time order
-                i, bb = (b * s + j) // bins, (b * s + j) % bins
-                src = tensors[i, 2 * bb + p, y]
-                shift = np.float32(i)
-                for x in range(W):
-                    v = src[x]
-                    if v > 0:
-                        m = (v + shift) / scale
-                        if m > row[x]:
-                            row[x] = m
+    shift, scale, zero = np.float32(i), np.float32(s), np.float32(0)
+    src_rows, dst_rows = tensor.reshape(C, -1), out.reshape(C, -1)
+    n = src_rows.shape[1]
+    for block in numba.prange((n + MERGE_BLOCK - 1) // MERGE_BLOCK):  # a block owns its pixels' cells
+        lo, hi = block * MERGE_BLOCK, min(n, (block + 1) * MERGE_BLOCK)
+        for c in range(C):  # several of the window's bins may share a merged bin: not parallel
+            src, dst = src_rows[c, lo:hi], dst_rows[2 * ((i * bins + c // 2) // s) + c % 2, lo:hi]
+            for x in range(hi - lo):
+                v = src[x]
+                m = (v + shift) / scale if v > 0 else zero
+                dst[x] = max(dst[x], m)
 
 
 def events_from_sbt(tensor: np.ndarray, t0: int, t1: int) -> np.ndarray:

@@ -50,7 +50,9 @@ class PatchCNN(nn.Module):
     def forward(self, patches: torch.Tensor) -> torch.Tensor:
         """Features (..., d_model) of patches (..., C, P, P)."""
         lead = patches.shape[:-3]
-        x = patches.reshape(-1, *patches.shape[-3:])
+        # channels-last: oneDNN runs these 3x3 convolutions of few channels faster in it (small_mono, 384
+        # patches of 11 x 31 x 31, 2 threads: 13.3 -> 9.4 ms a call, the copy included; training 100 -> 60 ms)
+        x = patches.reshape(-1, *patches.shape[-3:]).contiguous(memory_format=torch.channels_last)
         x = self._folded(x) if not (self.training or torch.is_grad_enabled()) else self.net(x)
         if tuple(x.shape[-2:]) != self._pooled:  # already the pooled size (the strided CNN): no op
             x = self.pool(x)
