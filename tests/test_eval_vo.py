@@ -12,7 +12,7 @@ import torch
 
 import agents.etramamba as etramamba_agent
 import etsim
-from agents import ETraMambaAgent, KLTAgent, run_episode
+from agents import ETraMambaAgent, KLTAgent, make_agent, run_episode
 from etsim.cli.main import main
 from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo
 from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
@@ -356,6 +356,35 @@ def test_eval_vo_writes_the_schema_and_every_file(evaluated):
     assert len(log.image_steps) == 6 and log.rgb.shape == (6, 72, 96, 3) and log.depth.shape == (6, 72, 96)
     for agent in ("etramamba", "oracle"):
         assert (out / agent / "office_000" / "recording.rrd").stat().st_size > 10_000
+
+
+def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):
+    assert make_agent("oracle:0.02", 64).noise_m == 0.02 and make_agent("oracle", 64).noise_m == 0.0
+    bad = {
+        "klt:0.1": "only the oracle takes a parameter",
+        "oracle:abc": "must be a number of metres, not 'abc'",
+        "oracle:-1": "non-negative",
+        "kalman": "not one of etramamba, klt, oracle",
+    }
+    for name, message in bad.items():
+        with pytest.raises(etsim.errors.EtsimError, match=message):
+            make_agent(name, 64)
+    assert main(["eval", "vo", "--agents", "oracle,oracle:x", "--out", "unused"]) == 2
+    assert "--agents: agent 'oracle:x': the oracle's noise must be a number" in capsys.readouterr().err
+    assert main(["eval", "vo", "--agents", "oracle,oracle", "--out", "unused"]) == 2
+    assert "--agents: an agent is named twice in 'oracle,oracle'" in capsys.readouterr().err
+
+
+def test_a_noisy_oracle_is_a_row_of_its_own_and_drifts(tmp_path):
+    """5 mm of noise per coordinate: still mostly VO inliers (2 cm), but no longer an exact fit."""
+    args = ["eval", "vo", "--agents", "oracle,oracle:0.005", "--scenes", "office", "--seconds", "0.05"]
+    args += ["--width", "96", "--height", "72", "--no-recording", "--out", str(tmp_path)]
+    assert main(args) == 0
+    results = json.loads((tmp_path / "results.json").read_text())["agents"]
+    exact, noisy = results["oracle"]["mean"], results["oracle:0.005"]["mean"]
+    assert exact["drift_pct"] < 0.1 < noisy["drift_pct"]
+    assert exact["feature_error_px"] < 1e-3 < noisy["feature_error_px"]
+    assert (tmp_path / "oracle:0.005" / "office_000" / "est.tum").is_file()
 
 
 def _entities(path) -> set[str]:

@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from agents import AGENT_NAMES, default_checkpoint, make_agent
+from agents import AGENT_NAMES, default_checkpoint, make_agent, parse_agent
 from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
 from etsim.errors import EtsimError
@@ -27,7 +27,9 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
         "vo", help="agents in the closed-loop EventVO env: drift table, trajectories, recordings"
     )
     v.add_argument(
-        "--agents", default=",".join(AGENT_NAMES), help=f"comma-separated, of {', '.join(AGENT_NAMES)}"
+        "--agents",
+        default=",".join(AGENT_NAMES),
+        help=f"comma-separated, of {', '.join(AGENT_NAMES)}; oracle:NOISE_M adds noise (m) to its features",
     )
     v.add_argument("--scenes", default=DEFAULT_SCENE, help="comma-separated bundled names or scene files")
     v.add_argument(
@@ -61,9 +63,13 @@ def _names(text: str, what: str) -> list[str]:
 def run_vo(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate, write the trajectory plot and recordings, print the table; return the results."""
     agents, scenes = _names(args.agents, "agents"), _names(args.scenes, "scenes")
-    unknown = [a for a in agents if a not in AGENT_NAMES]
-    if unknown:
-        raise EtsimError(f"--agents: {', '.join(unknown)} not among {', '.join(AGENT_NAMES)}")
+    for name in agents:
+        try:
+            parse_agent(name)
+        except EtsimError as err:
+            raise EtsimError(f"--agents: {err}") from None
+    if len(set(agents)) < len(agents):
+        raise EtsimError(f"--agents: an agent is named twice in {args.agents!r}")
     checkpoint = args.checkpoint
     if "etramamba" in agents and checkpoint is None:
         checkpoint = default_checkpoint(args.stereo)
