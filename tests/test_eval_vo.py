@@ -228,11 +228,9 @@ def test_lost_features_are_redetected_with_new_ids(checkpoints):
     assert first and later and min(later) > max(first)  # the re-detected features have new ids
 
 
-def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoints, monkeypatch):
-    """Half the first group is lost at its first refinement (step 2; window 6, window stride 3): the new group
-    starts at step 3, a whole window stride after the first group's start, not at once, so both groups'
-    windows end at steps 5, 8 and 11, each of which sends both groups' features; the new group's
-    queries' step sends nothing, which would leave the VO a step of new ids only."""
+@pytest.fixture
+def half_of_id_1s_group_lost_at_step_2(monkeypatch):
+    """The group holding feature id 1 loses every second feature at its tracker step 2."""
     real = ETraMambaAgent._kept
 
     def kept(self, group):
@@ -242,6 +240,14 @@ def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoi
         return keep
 
     monkeypatch.setattr(ETraMambaAgent, "_kept", kept)
+
+
+@pytest.mark.usefixtures("half_of_id_1s_group_lost_at_step_2")
+def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoints):
+    """Half the first group is lost at its first refinement (step 2; window 6, window stride 3): the new group
+    starts at step 3, a whole window stride after the first group's start, not at once, so both groups'
+    windows end at steps 5, 8 and 11, each of which sends both groups' features; the new group's
+    queries' step sends nothing, which would leave the VO a step of new ids only."""
     agent = _agent(checkpoints["mono_depth"], n_queries=16, redetect_below=0.75)
     alive, act = [], agent.act
 
@@ -259,18 +265,10 @@ def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoi
     assert all(per_step[k] == set().union(*alive[k]) for k in (5, 8, 11))
 
 
-def test_the_agents_trackers_hand_their_step_buffers_on(checkpoints, monkeypatch):
+@pytest.mark.usefixtures("half_of_id_1s_group_lost_at_step_2")
+def test_the_agents_trackers_hand_their_step_buffers_on(checkpoints):
     """One group at most: each re-detection ends the old tracker, whose buffers the new one takes, and a
     second episode makes none either; two blocks in all (events, depth) where each tracker made two."""
-    real = ETraMambaAgent._kept
-
-    def kept(self, group):
-        keep = real(self, group)
-        if group.ids[0] == 1 and group.steps == 2:
-            keep[1::2] = False
-        return keep
-
-    monkeypatch.setattr(ETraMambaAgent, "_kept", kept)
     agent = _agent(checkpoints["mono_depth"], n_queries=16, redetect_below=0.75, max_groups=1)
     for _ in range(2):
         _check_ids(_actions("etsim/EventVO-v0", agent, 0.03))
