@@ -330,6 +330,10 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
         ctx = multiprocessing.get_context("spawn")  # each worker makes its own GL context
         with ctx.Pool(min(workers, len(args))) as pool:
             yield from pool.imap_unordered(_star, args)
+            # The workers exit on their own: the with block's terminate() kills them, and a killed worker's
+            # semaphores are left to the resource tracker, which warned of them after 2 of 3 runs.
+            pool.close()
+            pool.join()
     else:
         for a in args:
             yield generate_one(*a)
