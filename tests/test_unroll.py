@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 import torch
 
+from etsim.data.patches import extract_patches
 from etsim.eval.learned import LearnedTracker
 from etsim.eval.trackers import Sensor
 from etsim.events.types import make_events
@@ -229,6 +230,55 @@ def test_a_transposed_batch_is_the_same_scene_with_x_and_y_swapped(ci_dataset):
     torch.testing.assert_close(out["queries"], batch["queries"].flip(-1), atol=0, rtol=0)
     back = transpose_batch(out)
     assert all(torch.equal(back[k], batch[k]) for k in batch if isinstance(batch[k], torch.Tensor))
+
+
+@pytest.mark.parametrize("cls", [TrainSequences, TrainWindows])
+def test_a_disparity_shifted_item_shows_each_point_in_the_right_view_at_its_new_disparity(ci_dataset, cls):
+    """With ``disparity_shift_px`` 3 the right view moves by a whole s in [-3, 3] (both signs drawn): a
+    point's right patch at ``x - d'`` is the unshifted view's at ``x - d``, d' = d + s >= 1 px where
+    visible, and each visible 3D point projects onto its track at the depth ``fx b / d'``."""
+    spec = WindowSpec(12, 6, init_noise_px=0.0, disparity_noise_px=0.0)
+    extra = {"steps": 8} if cls is TrainSequences else {}
+    plain = cls(ci_dataset, "train", spec, stereo=True, progress=False, **extra)
+    moved = cls(
+        ci_dataset, "train", replace(spec, disparity_shift_px=3), stereo=True, progress=False, **extra
+    )
+    shifts = set()
+    for i in range(len(plain)):
+        a, b = plain[i], moved[i]
+        s = (b["disparity"] - a["disparity"])[a["disparity"].isfinite()]
+        shift = round(float(s[0]))
+        torch.testing.assert_close(s, torch.full_like(s, shift), atol=1e-5, rtol=0)
+        assert -3 <= shift <= 3
+        shifts.add(shift)
+        visible = a["visibs"].bool()
+        assert bool((b["disparity"][visible] >= 1.0).all())
+        assert torch.equal(b["events"], a["events"])
+        torch.testing.assert_close(
+            b["disparity_init"], (a["disparity_init"] + shift).clamp(min=0), atol=0, rtol=0
+        )
+        xy = a["trajs_2d"][visible]
+        W = a["events"].shape[-1]
+        inside = (xy[:, 0] - a["disparity"][visible] > 6) & (xy[:, 0] - b["disparity"][visible] < W - 7)
+        t = visible.nonzero()[:, 0][inside]
+        before = extract_patches(
+            a["events_right"][t],
+            torch.stack([xy[inside, 0] - a["disparity"][visible][inside], xy[inside, 1]], -1)[:, None],
+            5,
+        )
+        after = extract_patches(
+            b["events_right"][t],
+            torch.stack([xy[inside, 0] - b["disparity"][visible][inside], xy[inside, 1]], -1)[:, None],
+            5,
+        )
+        torch.testing.assert_close(after, before, atol=1e-5, rtol=0)
+        X, K = b["trajs_3d_cam"][visible], b["intrinsics"]
+        torch.testing.assert_close(
+            X[:, 2], K[0, 0] * b["baseline"] / b["disparity"][visible], rtol=1e-4, atol=0
+        )
+        uv = torch.stack([K[0, 0] * X[:, 0] / X[:, 2] + K[0, 2], K[1, 1] * X[:, 1] / X[:, 2] + K[1, 2]], -1)
+        torch.testing.assert_close(uv, xy, atol=1e-3, rtol=0)
+    assert min(shifts) < 0 < max(shifts)
 
 
 @pytest.mark.parametrize("stereo", [False, True])

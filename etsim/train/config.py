@@ -28,6 +28,7 @@ PRESETS = (
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
+    "small_stereo_shifted",
     "small_mono_transformer",
     "paper_mono",
     "paper_stereo",
@@ -59,6 +60,12 @@ class TrainConfig(StrictModel):
     flip: bool = pydantic.Field(True, description="horizontal-flip augmentation (mono+depth only)")
     flip_vertical: bool = pydantic.Field(
         False, description="vertical-flip augmentation (either mode; etsim.train.windows._mirror)"
+    )
+    disparity_shift_px: int = pydantic.Field(
+        0,
+        ge=0,
+        description="stereo: every item's right view moved by a whole number of pixels drawn from [-k, k], "
+        "its disparities and 3D targets with it (etsim.train.windows._shift_disparity); 0: off",
     )
     transpose: bool = pydantic.Field(
         False,

@@ -163,6 +163,7 @@ def train(
         cfg.flip,
         model_cfg.warmup,
         cfg.flip_vertical,
+        cfg.disparity_shift_px,
     )
     stereo = model_cfg.stereo
     common = {"stereo": stereo, "seed": cfg.seed, "progress": dd.main}

@@ -25,7 +25,9 @@ in either mode, the whole window upside down, since only the horizontal flip mad
 the shipped mono model (stage 9) drifts along its own -y on small's test split (0.6 px by steps 4-12,
 1.1 px by 13-99), whichever image axis it tracks. Stereo is neither flipped left-right nor transposed: a
 flipped rectified pair has its right camera on the left, a transposed one its baseline along the
-columns; upside down it stays rectified.
+columns; upside down it stays rectified. A third, off by default, for stereo: ``disparity_shift_px``,
+the right view moved sideways by whole pixels, so that a disparity is not told by where in the image or
+in which scene a point is (:func:`_shift_disparity`).
 Every random draw comes from ``numpy.random.default_rng((seed, epoch, index))`` (the transpose coin from
 ``(seed, step)``), so an epoch's items do not depend on the worker, the rank or on a resume in the middle
 of the epoch.
@@ -34,6 +36,7 @@ of the epoch.
 from __future__ import annotations
 
 import functools
+import math
 import os
 from dataclasses import dataclass
 
@@ -142,6 +145,7 @@ class WindowSpec:
     flip: bool = True
     warmup: bool = False  # the model config's: which windows the tracker's schedule has
     flip_vertical: bool = False
+    disparity_shift_px: int = 0
 
 
 def cache_sequences(
@@ -228,14 +232,21 @@ class _CachedSequences(torch.utils.data.Dataset):
         return out
 
     def _augmented(self, item: dict[str, torch.Tensor], rng: np.random.Generator) -> dict[str, torch.Tensor]:
-        """``item`` when augmenting, flipped with probability 1/2 each way.
+        """``item`` when augmenting, flipped with probability 1/2 each way, its disparities maybe shifted.
 
-        Left-right for mono+depth (``flip``), upside down in either mode (``flip_vertical``).
+        Left-right for mono+depth (``flip``), upside down in either mode (``flip_vertical``); for stereo
+        with ``disparity_shift_px`` k, every disparity moved by a whole number of pixels drawn uniformly
+        from ``[-k, k]``, bounded below so that no visible one falls under 1 px (:func:`_shift_disparity`).
         """
         if self.augment and not self.stereo and self.spec.flip and rng.random() < 0.5:
             item = _mirror(item, 0)
         if self.augment and self.spec.flip_vertical and rng.random() < 0.5:
             item = _mirror(item, 1)
+        k = self.spec.disparity_shift_px
+        if self.augment and self.stereo and k:
+            seen = item["disparity"][item["visibs"].bool() & item["disparity"].isfinite()]
+            lowest = max(-k, math.ceil(1.0 - float(seen.min()))) if seen.numel() else 0
+            item = _shift_disparity(item, int(rng.integers(min(lowest, k), k + 1)))
         return item
 
 
@@ -432,6 +443,33 @@ def _mirror(item: dict[str, torch.Tensor], axis: int) -> dict[str, torch.Tensor]
     xyz = item["trajs_3d_cam"].clone()
     xyz[..., axis] = -xyz[..., axis]
     out["trajs_3d_cam"] = xyz
+    return out
+
+
+def _shift_disparity(item: dict[str, torch.Tensor], shift: int) -> dict[str, torch.Tensor]:
+    """The stereo window (or sequence) with its right view moved ``shift`` px left: disparity d -> d + shift.
+
+    Why: the disparities of the generated data cluster (README, tracking evaluation), and a model trained
+    on them regresses towards them; moved, the same left/right patterns come with other disparities. The
+    right events move by whole pixels (zeros enter at the edge), so they stay exact; the 3D targets scale
+    by d / (d + shift), the depth ``fx b / (d + shift)`` the new disparities stand for at the same pixels
+    (a scene nearer or farther along each ray). NaN disparities (behind the camera) stay, their 3D too.
+    """
+    if shift == 0:
+        return item
+    out = dict(item)
+    right = torch.zeros_like(item["events_right"])
+    if shift > 0:
+        right[..., :-shift] = item["events_right"][..., shift:]
+    else:
+        right[..., -shift:] = item["events_right"][..., :shift]
+    out["events_right"] = right
+    d = item["disparity"]
+    scale = torch.where(d.isfinite() & (d + shift > 0), d / (d + shift), torch.ones_like(d))
+    out["disparity"] = d + shift
+    out["trajs_3d_cam"] = item["trajs_3d_cam"] * scale[..., None]
+    if "disparity_init" in item:
+        out["disparity_init"] = (item["disparity_init"] + shift).clamp(min=0.0)
     return out
 
 
