@@ -243,7 +243,7 @@ def test_a_disparity_shifted_item_shows_each_point_in_the_right_view_at_its_new_
     moved = cls(
         ci_dataset, "train", replace(spec, disparity_shift_px=3), stereo=True, progress=False, **extra
     )
-    shifts = set()
+    shifts, compared = set(), 0.0
     for i in range(len(plain)):
         a, b = plain[i], moved[i]
         s = (b["disparity"] - a["disparity"])[a["disparity"].isfinite()]
@@ -272,13 +272,14 @@ def test_a_disparity_shifted_item_shows_each_point_in_the_right_view_at_its_new_
             5,
         )
         torch.testing.assert_close(after, before, atol=1e-5, rtol=0)
+        compared += float(before.abs().sum())
         X, K = b["trajs_3d_cam"][visible], b["intrinsics"]
         torch.testing.assert_close(
             X[:, 2], K[0, 0] * b["baseline"] / b["disparity"][visible], rtol=1e-4, atol=0
         )
         uv = torch.stack([K[0, 0] * X[:, 0] / X[:, 2] + K[0, 2], K[1, 1] * X[:, 1] / X[:, 2] + K[1, 2]], -1)
         torch.testing.assert_close(uv, xy, atol=1e-3, rtol=0)
-    assert min(shifts) < 0 < max(shifts)
+    assert min(shifts) < 0 < max(shifts) and compared > 0  # both signs, and patches with events in them
 
 
 @pytest.mark.parametrize("stereo", [False, True])
