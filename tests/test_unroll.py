@@ -258,18 +258,12 @@ def test_a_disparity_shifted_item_shows_each_point_in_the_right_view_at_its_new_
             b["disparity_init"], (a["disparity_init"] + shift).clamp(min=0), atol=0, rtol=0
         )
         xy = a["trajs_2d"][visible]
-        W = a["events"].shape[-1]
-        inside = (xy[:, 0] - a["disparity"][visible] > 6) & (xy[:, 0] - b["disparity"][visible] < W - 7)
-        t = visible.nonzero()[:, 0][inside]
-        before = extract_patches(
-            a["events_right"][t],
-            torch.stack([xy[inside, 0] - a["disparity"][visible][inside], xy[inside, 1]], -1)[:, None],
-            5,
-        )
-        after = extract_patches(
-            b["events_right"][t],
-            torch.stack([xy[inside, 0] - b["disparity"][visible][inside], xy[inside, 1]], -1)[:, None],
-            5,
+        x_a, x_b = xy[:, 0] - a["disparity"][visible], xy[:, 0] - b["disparity"][visible]  # right views' x
+        inside = (x_a > 6) & (x_b < a["events"].shape[-1] - 7)
+        t, y = visible.nonzero()[:, 0][inside], xy[inside, 1]
+        before, after = (
+            extract_patches(item["events_right"][t], torch.stack([x[inside], y], -1)[:, None], 5)
+            for item, x in ((a, x_a), (b, x_b))
         )
         torch.testing.assert_close(after, before, atol=1e-5, rtol=0)
         compared += float(before.abs().sum())

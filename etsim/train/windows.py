@@ -246,7 +246,7 @@ class _CachedSequences(torch.utils.data.Dataset):
         if self.augment and self.stereo and k:
             seen = item["disparity"][item["visibs"].bool() & item["disparity"].isfinite()]
             lowest = max(-k, math.ceil(1.0 - float(seen.min()))) if seen.numel() else 0
-            item = _shift_disparity(item, int(rng.integers(min(lowest, k), k + 1)))
+            item = _shift_disparity(item, int(rng.integers(lowest, k + 1)))  # lowest <= 1 <= k
         return item
 
 
