@@ -10,8 +10,8 @@ import torch
 import etsim.data.patches as patches_module
 from etsim.errors import ConfigError, EtsimError
 from etsim.models.config import ModelConfig, load_model_config
-from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
-from etsim.models.loss import Targets, track_loss
+from etsim.models.etramamba import ETraMamba, Prediction, WindowInputs, count_parameters
+from etsim.models.loss import LossWeights, Targets, track_loss
 from etsim.models.mamba import Mamba, bidirectional
 from etsim.models.refinement import MambaGroup
 from etsim.train.checkpoint import load_model, save_checkpoint
@@ -214,6 +214,29 @@ def test_overfits_two_windows():
         epe = float((model(inp)[-1].xy - tgt.xy).norm(dim=-1).mean())
     assert start > 2.0
     assert epe < 0.25 * start, (start, epe, terms)
+
+
+def test_the_motion_term_is_the_l1_error_of_each_visible_steps_motion():
+    """A track offset by a constant costs no motion term; one following each 1 px step 0.8 px costs 0.2.
+
+    Truth x = 0, 1, 2, 3 px; the 4th step is not visible, so only the steps 0-1 and 1-2 count.
+    """
+    truth = torch.tensor([0.0, 1.0, 2.0, 3.0]).reshape(1, 4, 1, 1) * torch.tensor([1.0, 0.0])
+    visible = torch.tensor([True, True, True, False]).reshape(1, 4, 1)
+    tgt = Targets(truth, torch.ones(1, 4, 1), torch.ones(1, 4, 1, 3), visible)
+
+    def motion_term(xy: torch.Tensor) -> float:
+        pred = Prediction(xy, torch.ones(1, 4, 1), torch.ones(1, 4, 1, 3), torch.zeros(1, 4, 1))
+        with_term, terms = track_loss([pred], tgt, LossWeights(motion=1.0))
+        without, _ = track_loss([pred], tgt)
+        assert float(with_term - without) == pytest.approx(terms["loss_motion"], abs=1e-6)
+        return terms["loss_motion"]
+
+    assert motion_term(truth + torch.tensor([5.0, -2.0])) == pytest.approx(0.0, abs=1e-6)
+    assert motion_term(truth * 0.8) == pytest.approx(0.2, abs=1e-6)
+    lagging = truth.clone()
+    lagging[:, 3] = 100.0  # the invisible step's motion is not scored
+    assert motion_term(lagging * 0.8) == pytest.approx(0.2, abs=1e-6)
 
 
 def test_checkpoint_round_trip(tmp_path):

@@ -4,6 +4,9 @@ The confidence head needs a target the paper leaves open. Ours: a point counts a
 it is visible and its predicted 2D position of that iteration is within ``CONFIDENCE_RADIUS_PX`` of the
 truth (DeepEvT's 3 px threshold); the target is that 0/1 flag (detached), fitted by binary cross-entropy
 on every token, visible or not, so occluded points learn a low confidence.
+
+Beside the paper's terms, an optional L1 on each step's 2D motion (``LossWeights.motion``, off by default;
+``etsim train``'s ``motion_loss_weight``) scores how far each step's estimated motion is from the true one.
 """
 
 from __future__ import annotations
@@ -28,6 +31,13 @@ class LossWeights:
     xyz: float = 1.0
     confidence: float = 1.0
     gamma: float = 0.8
+    #: L1 on each step's 2D motion (estimate's against the truth's, both steps visible); 0: the paper's
+    #: loss. The position terms hardly see a step followed 20 % short (0.1 px of a 0.5 px step).
+    motion: float = 0.0
+
+
+#: The paper's weights (every lambda 1, gamma 0.8, no motion term): what training uses by default.
+PAPER_LOSS = LossWeights()
 
 
 @dataclass(frozen=True)
@@ -45,7 +55,7 @@ class Targets:
 
 
 def track_loss(
-    predictions: list[Prediction], targets: Targets, weights: LossWeights = LossWeights()
+    predictions: list[Prediction], targets: Targets, weights: LossWeights = PAPER_LOSS
 ) -> tuple[torch.Tensor, dict[str, float]]:
     """``sum_k gamma^(K-k) L_k`` over the K iterations, and the last iteration's terms (floats) for logs."""
     K = len(predictions)
@@ -64,6 +74,9 @@ def track_loss(
         tracked = targets.visible & ((pred.xy - targets.xy).norm(dim=-1) < CONFIDENCE_RADIUS_PX)
         l_conf = F.binary_cross_entropy_with_logits(pred.confidence, tracked.to(vis.dtype).detach())
         step = weights.xy * l_xy + weights.z * l_z + weights.xyz * l_xyz + weights.confidence * l_conf
+        if weights.motion > 0:
+            l_motion = _motion_loss(pred.xy, targets.xy, vis)
+            step = step + weights.motion * l_motion
         total = total + weights.gamma ** (K - k) * step
         if k == K:
             terms = {
@@ -73,5 +86,14 @@ def track_loss(
                 "loss_conf": float(l_conf.detach()),
                 "epe_px": float(((pred.xy - targets.xy).norm(dim=-1) * vis).sum().detach() / n_vis),
             }
+            if weights.motion > 0:
+                terms["loss_motion"] = float(l_motion.detach())
     terms["loss"] = float(total.detach())
     return total, terms
+
+
+def _motion_loss(xy: torch.Tensor, xy_true: torch.Tensor, vis: torch.Tensor) -> torch.Tensor:
+    """Mean L1 (x + y) between the estimated and true motion of each step, over steps visible at both ends."""
+    both = vis[:, 1:] * vis[:, :-1]
+    err = ((xy[:, 1:] - xy[:, :-1]) - (xy_true[:, 1:] - xy_true[:, :-1])).abs().sum(-1)
+    return (err * both).sum() / both.sum().clamp(min=1.0)

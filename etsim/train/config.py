@@ -25,6 +25,7 @@ PRESETS = (
     "small_mono_fast_longer",
     "small_mono_transposed",
     "small_mono_vflip",
+    "small_mono_motion",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
@@ -66,6 +67,12 @@ class TrainConfig(StrictModel):
         ge=0,
         description="stereo: every item's right view moved by a whole number of pixels drawn from [-k, k], "
         "its disparities and 3D targets with it (etsim.train.windows._shift_disparity); 0: off",
+    )
+    motion_loss_weight: float = pydantic.Field(
+        0.0,
+        ge=0,
+        description="weight of an L1 loss on each step's 2D motion beside the paper's terms "
+        "(etsim.models.loss.LossWeights.motion); 0: the paper's loss",
     )
     transpose: bool = pydantic.Field(
         False,

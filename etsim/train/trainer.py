@@ -29,7 +29,7 @@ from etsim.errors import EtsimError
 from etsim.files import write_text_atomic
 from etsim.models.config import load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs
-from etsim.models.loss import Targets, track_loss
+from etsim.models.loss import PAPER_LOSS, LossWeights, Targets, track_loss
 from etsim.models.mamba import param_groups
 from etsim.train.card import model_card
 from etsim.train.checkpoint import load_checkpoint, model_config_of, save_checkpoint
@@ -117,6 +117,7 @@ def optimizer_step(
     optimizer: torch.optim.Optimizer,
     grad_clip: float,
     amp: bool,
+    weights: LossWeights = PAPER_LOSS,
 ) -> dict[str, float]:
     """One training step on a batch: forward (bf16 autocast if ``amp``), loss, backward, clip, update.
 
@@ -125,7 +126,7 @@ def optimizer_step(
     device_type = next(net.parameters()).device.type
     with torch.autocast(device_type=device_type, dtype=torch.bfloat16, enabled=amp):
         preds = net(inp)
-    loss, terms = track_loss(preds, tgt)
+    loss, terms = track_loss(preds, tgt, weights)
     optimizer.zero_grad(set_to_none=True)
     loss.backward()
     torch.nn.utils.clip_grad_norm_(net.parameters(), grad_clip)
@@ -197,6 +198,7 @@ def train(
         model.load_state_dict(_initial_weights(Path(cfg.init_from), model))
     optimizer = torch.optim.AdamW(param_groups(model, cfg.weight_decay), lr=cfg.lr)
     scheduler = torch.optim.lr_scheduler.CosineAnnealingLR(optimizer, T_max=total_steps, eta_min=cfg.lr_min)
+    weights = LossWeights(motion=cfg.motion_loss_weight)
     step, history, best, epoch_losses = 0, [], math.inf, []
     if state is not None:
         model.load_state_dict(state["model"])
@@ -253,9 +255,12 @@ def train(
                     optimizer,
                     cfg.grad_clip,
                     amp,
+                    weights,
                 )
             else:
-                terms = optimizer_step(net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp)
+                terms = optimizer_step(
+                    net, *window_inputs(batch, device), optimizer, cfg.grad_clip, amp, weights
+                )
             scheduler.step()
             step += 1
             done_here += 1

@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import torch
 
 from etsim.models.etramamba import Prediction, WindowInputs
-from etsim.models.loss import CONFIDENCE_RADIUS_PX, Targets, track_loss
+from etsim.models.loss import CONFIDENCE_RADIUS_PX, PAPER_LOSS, LossWeights, Targets, track_loss
 from etsim.train.windows import Window, extrapolation_operator, window_schedule
 
 
@@ -124,6 +124,7 @@ def unrolled_step(
     optimizer: torch.optim.Optimizer,
     grad_clip: float,
     amp: bool,
+    weights: LossWeights = PAPER_LOSS,
 ) -> dict[str, float]:
     """One optimiser step on a batch of sequences: every window's loss (mean over windows), one update.
 
@@ -134,7 +135,7 @@ def unrolled_step(
     sums: dict[str, float] = {}
 
     def on_window(preds: list[Prediction], tgt: Targets) -> None:
-        loss, terms = track_loss(preds, tgt)
+        loss, terms = track_loss(preds, tgt, weights)
         (loss / n).backward()
         for key, v in terms.items():
             sums[key] = sums.get(key, 0.0) + v / n
