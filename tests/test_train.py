@@ -81,6 +81,15 @@ def test_resume_after_a_kill_is_exact(ci_dataset, tmp_path):
         train(_config(tmp_path, ci_dataset, lr=2e-3), killed, resume=True)
 
 
+def test_the_motion_loss_weight_reaches_the_optimiser(ci_dataset, tmp_path):
+    """Two unrolled steps with ``motion_loss_weight`` leave other weights than the same steps without it."""
+    base = {"unroll": True, "unroll_steps": 12, "warmup": True}
+    train(_config(tmp_path, ci_dataset, **base), tmp_path / "paper", stop_after=2)
+    train(_config(tmp_path, ci_dataset, motion_loss_weight=5.0, **base), tmp_path / "motion", stop_after=2)
+    a, b = _weights(tmp_path / "paper" / "last.pt"), _weights(tmp_path / "motion" / "last.pt")
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+
+
 def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset, tmp_path):
     """Stage 2 (and 5): whole sequences through the tracker's schedule, from a stage-1 model's weights,
     with the model config's warmup and resample set by the training config."""
