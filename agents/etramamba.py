@@ -45,6 +45,14 @@ most of the training motion (small's tracks: median 2.8 px per step), and there 
 on small's test split its steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and
 more along x within 2 %. At stride 4 they move about 2.6 px per tracker step, and the model's windows run
 a quarter as often.
+
+The bundled scenes' features move 0.05-0.94 px per env step, so no fixed stride serves them all
+(`office` drifts 86 % at stride 8, `tabletop` and `objects` lag at 4; docs/closed-loop-log.md). By
+default (``stride=None``) the stride adapts: 8 from reset, then at each window end all groups share,
+``round(1.5 px / v)`` within 4..8 (:data:`STRIDE_RANGE`, :data:`TARGET_STEP_PX`), with ``v`` the median
+speed of the features alive at this and the previous shared end, from the model's own estimates. A
+change applies from the next tracker step on, so a window may hold steps of two lengths: the tracker's
+extrapolation of the next half window is per step, as for equal steps, and its refinement corrects it.
 """
 
 from __future__ import annotations
@@ -82,12 +90,22 @@ TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
 #: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
 #: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
 DEFAULT_QUERIES = 32
-#: Env steps per tracker step (module docstring). In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
+#: The best fixed number of env steps per tracker step in `office` (module docstring), the adaptive stride's
+#: least. In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
 #: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average
 #: with the groups out of phase; in phase (re-detection at 0.75, another machine) strides 3, 4 and 5 drifted
 #: 6.4, 4.8 and 5.7 %; on `tabletop` (3 episodes; they prompted the larger strides, `office` chose among
 #: them) strides 2-6 drifted 19.2, 10.1, 6.8, 5.4 and 5.3 %.
 DEFAULT_STRIDE = 4
+#: The adaptive stride's bounds and the image motion per tracker step (px) it aims at (``stride=None``, the
+#: default). The least is :data:`DEFAULT_STRIDE`, what `office` chose; the most the best fixed stride on
+#: `tabletop` (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %); 1.5 px is where
+#: the model's steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px,
+#: 0.99-1.00 above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md).
+#: Against the fixed stride 4 (6 episodes of `office` and `tabletop`, 3 of `yard` and `objects`): 7.68
+#: against 5.52, 4.24 against 7.87 (3 episodes), 8.44 against 6.26 and 6.73 against 23.99 % drift.
+STRIDE_RANGE = (DEFAULT_STRIDE, 8)
+TARGET_STEP_PX = 1.5
 #: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
 #: stage-9 weights, groups in phase, stride 3) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average:
 #: at 0.5 the new group's first window end came when the old one had fewer features left than the VO needs.
@@ -166,6 +184,8 @@ class _Group:
     alive: np.ndarray  # (n,) bool
     state: TrackStep
     steps: int = 0
+    #: At the last window end all groups shared: the alive ids, their positions and the env step.
+    mark: tuple[np.ndarray, np.ndarray, int] | None = None
 
     @property
     def refined(self) -> bool:
@@ -199,7 +219,12 @@ class ETraMambaAgent(Agent):
             :class:`~etsim.eval.learned.LearnedTracker`.
         send_extrapolated: also send the extrapolated steps between windows (module docstring).
         stride: env steps per tracker step (module docstring): the tracker steps on the SBT-Max of
-            ``stride`` observations merged, the steps between send no feature.
+            ``stride`` observations merged, the steps between send no feature. None (the default):
+            adaptive, from ``stride_range[1]`` at reset, then at each window end all groups share
+            ``round(target_step_px / v)`` within ``stride_range``, ``v`` the median image speed (px per
+            env step) of the features alive at this and the previous shared window end.
+        stride_range: the adaptive stride's least and most (:data:`STRIDE_RANGE`).
+        target_step_px: the image motion per tracker step the adaptive stride aims at.
         events: the event preset (or config path) whose nominal thresholds the event image assumes.
         cutoff_rad_s: the event image's high-pass cutoff.
         device: torch device of the model.
@@ -221,7 +246,9 @@ class ETraMambaAgent(Agent):
         max_depth_m: float = 50.0,
         depth_from: str = "sensor",
         send_extrapolated: bool = False,
-        stride: int = DEFAULT_STRIDE,
+        stride: int | None = None,
+        stride_range: tuple[int, int] = STRIDE_RANGE,
+        target_step_px: float = TARGET_STEP_PX,
         events: str = "default",
         cutoff_rad_s: float = 10.0,
         device: str = "cpu",
@@ -238,8 +265,16 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: need 0 <= min_confidence < 1, min_distance_px > 0, border_px >= 0 and "
                 f"max_depth_m > 0, got {min_confidence}, {min_distance_px}, {border_px}, {max_depth_m}"
             )
-        if isinstance(stride, bool) or not isinstance(stride, int) or stride < 1:
-            raise EtsimError(f"ETraMambaAgent: stride must be a positive integer, got {stride!r}")
+        if stride is not None and (isinstance(stride, bool) or not isinstance(stride, int) or stride < 1):
+            raise EtsimError(f"ETraMambaAgent: stride must be a positive integer or None, got {stride!r}")
+        bounds = tuple(stride_range) if isinstance(stride_range, tuple | list) else ()
+        if len(bounds) != 2 or not all(type(b) is int for b in bounds) or not 1 <= bounds[0] <= bounds[1]:
+            raise EtsimError(
+                f"ETraMambaAgent: stride_range must be two integers 1 <= lo <= hi, got {stride_range!r}"
+            )
+        lo, hi = bounds
+        if not target_step_px > 0:
+            raise EtsimError(f"ETraMambaAgent: target_step_px must be > 0, got {target_step_px!r}")
         if depth_from not in DEPTH_FROM:
             raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_FROM}, got {depth_from!r}")
         self.checkpoint = None if checkpoint is None else Path(checkpoint)
@@ -247,6 +282,9 @@ class ETraMambaAgent(Agent):
         self.min_confidence, self.min_distance_px, self.border_px = min_confidence, min_distance_px, border_px
         self.max_groups, self.max_depth_m, self.device = max_groups, max_depth_m, device
         self.depth_from, self.send_extrapolated, self.stride = depth_from, send_extrapolated, stride
+        self.stride_range, self.target_step_px = (lo, hi), float(target_step_px)
+        #: The env steps of the tracker step being merged (``stride``, or the adaptive one's current).
+        self.current_stride = stride or hi
         sensor_cfg = load_event_config(events)
         self._contrast = (sensor_cfg.pos_thres, sensor_cfg.neg_thres)
         self._knee_dn, self.cutoff_rad_s = sensor_cfg.linlog_knee_dn, cutoff_rad_s
@@ -274,6 +312,7 @@ class ETraMambaAgent(Agent):
         """Detect corners of the reset frame; start their tracker now (mono+depth) or at the first step."""
         self._sensor, self._t = sensor, float(info["t"])
         self._t_obs, self._parts, self._merging = self._t, 0, (None, None)
+        self.current_stride, self._env_steps = self.stride or self.stride_range[1], 0
         self._stereo = sensor.baseline is not None
         self._net = self._model(self._stereo)
         self._image = EventImage(obs["ref_gray"], self._contrast, self.cutoff_rad_s, self._knee_dn)
@@ -298,6 +337,7 @@ class ETraMambaAgent(Agent):
         t = float(info["t"])
         self._image.update(obs["events"], t - self._t_obs)
         self._t_obs = t
+        self._env_steps += 1
         if (merged := self._merge(obs)) is None:
             return self._action(tracked=False)
         left, right_sbt = merged
@@ -309,6 +349,8 @@ class ETraMambaAgent(Agent):
             group.steps += 1
             group.alive &= self._kept(group)
         self._drop([g for g in self._groups if not g.alive.any()])
+        if self.stride is None and self._groups and self._shared_window_end():
+            self._adapt_stride()
         starting = self._queries is not None  # stereo: the first group starts with the first events
         in_phase = all(g.refined and g.steps % g.tracker.stride == 0 for g in self._groups)
         if starting or (self._alive() < self.redetect_below * self.n_queries and in_phase):
@@ -330,15 +372,41 @@ class ETraMambaAgent(Agent):
         makes new ones each step (stride 1 passes them on as they are).
         """
         pair = (obs["events"], obs.get("events_right"))
-        if self.stride == 1:
+        stride = self.current_stride
+        if stride == 1:
             return pair
         if self._parts == 0:
             self._merging = tuple(None if x is None else np.zeros(x.shape, np.float32) for x in pair)
         for out, x in zip(self._merging, pair, strict=True):
             if out is not None:
-                accumulate_sbt_max(out, x, self._parts, self.stride)
-        self._parts = (self._parts + 1) % self.stride
+                accumulate_sbt_max(out, x, self._parts, stride)
+        self._parts = (self._parts + 1) % stride
         return self._merging if self._parts == 0 else None
+
+    @staticmethod
+    def _window_end(group: _Group) -> bool:
+        """Whether the group's tracker step just now ended one of the windows all groups share."""
+        return group.tracker.fresh and (group.steps + 1) % group.tracker.stride == 0
+
+    def _shared_window_end(self) -> bool:
+        """Whether every group is refined and at a window end now, so their estimates are fresh together."""
+        return all(g.refined and self._window_end(g) for g in self._groups)
+
+    def _adapt_stride(self) -> None:
+        """The adaptive stride at a shared window end: each group's features' speed since the last one."""
+        speeds = []
+        for g in self._groups:
+            ids, xy = g.ids[g.alive], g.state.xy[g.alive]
+            if g.mark is not None:
+                before, xy_before, step = g.mark
+                _, now, then = np.intersect1d(ids, before, assume_unique=True, return_indices=True)
+                speeds.append(np.linalg.norm(xy[now] - xy_before[then], axis=1) / (self._env_steps - step))
+            g.mark = (ids, xy.copy(), self._env_steps)
+        speed = np.concatenate([np.zeros(0), *speeds])
+        if len(speed):
+            lo, hi = self.stride_range
+            wanted = self.target_step_px / max(float(np.median(speed)), 1e-9)
+            self.current_stride = int(np.clip(round(wanted), lo, hi))
 
     def _drop(self, groups: list[_Group]) -> None:
         """Stop these groups: their trackers end, their step buffers go back to the pool."""
@@ -416,7 +484,7 @@ class ETraMambaAgent(Agent):
         for g in self._groups:
             ids.append(g.ids[g.alive])
             xyz.append(g.state.xyz_cam[g.alive])
-            beat = g.tracker.fresh and (g.steps + 1) % g.tracker.stride == 0  # every group's window ends
+            beat = self._window_end(g)
             own = beat or (solo and (g.steps == 0 or g.tracker.fresh))
             sendable = tracked and (own or (self.send_extrapolated and g.refined))
             valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])

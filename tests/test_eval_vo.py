@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import cv2
@@ -300,10 +301,42 @@ def test_a_stride_steps_the_tracker_on_merged_observations(checkpoints, monkeypa
     assert all(ids == set() for k, ids in enumerate(per_step) if k not in (0, 4, 10))
 
 
-@pytest.mark.parametrize("stride", [0, 1.5, True])
-def test_a_bad_stride_is_refused_at_construction(checkpoints, stride):
-    with pytest.raises(etsim.errors.EtsimError, match=rf"stride must be a positive integer, got {stride!r}"):
-        ETraMambaAgent(checkpoints["mono_depth"], stride=stride)
+@pytest.mark.parametrize(("speed", "stride"), [(0.25, 6), (1.0, 4), (0.05, 8)])
+def test_the_adaptive_stride_follows_the_features_image_speed(checkpoints, monkeypatch, speed, stride):
+    """Every feature moved ``speed`` px per env step (the tracker's estimates replaced): the adaptive stride
+    merges 8 env steps per tracker step until the second shared window end (window 6: the 2nd and 5th
+    tracker steps, env steps 16 and 40), then round(1.5 / speed) within 4..8."""
+    env_steps = []
+    real = LearnedTracker.step
+
+    def moving(self, events, t, **kwargs):
+        state = real(self, events, t, **kwargs)
+        env_steps.append(round(t * 240))
+        x = np.full(len(state.xy), 10.0 + speed * env_steps[-1])
+        return dataclasses.replace(state, xy=np.column_stack([x, np.linspace(10.0, 60.0, len(x))]))
+
+    monkeypatch.setattr(LearnedTracker, "step", moving)
+    agent = _agent(checkpoints["mono_depth"], stride=None)
+    _check_ids(_actions("etsim/EventVO-v0", agent, 0.3))
+    assert agent.redetections == 0
+    assert env_steps[:5] == [8, 16, 24, 32, 40]
+    assert set(np.diff(env_steps[4:]).tolist()) == {stride} and len(env_steps) >= 8
+
+
+@pytest.mark.parametrize(
+    ("options", "message"),
+    [
+        ({"stride": 0}, "stride must be a positive integer or None, got 0"),
+        ({"stride": 1.5}, "stride must be a positive integer or None, got 1.5"),
+        ({"stride": True}, "stride must be a positive integer or None, got True"),
+        ({"stride_range": (5, 4)}, r"stride_range must be two integers 1 <= lo <= hi, got \(5, 4\)"),
+        ({"stride_range": (4,)}, r"stride_range must be two integers 1 <= lo <= hi, got \(4,\)"),
+        ({"target_step_px": 0.0}, "target_step_px must be > 0, got 0.0"),
+    ],
+)
+def test_a_bad_stride_is_refused_at_construction(checkpoints, options, message):
+    with pytest.raises(etsim.errors.EtsimError, match=message):
+        ETraMambaAgent(checkpoints["mono_depth"], **options)
 
 
 def test_an_unknown_depth_source_is_refused_at_construction(checkpoints):
