@@ -103,7 +103,7 @@ DEFAULT_STRIDE = 4
 #: the model's steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px,
 #: 0.99-1.00 above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md).
 #: Against the fixed stride 4 (6 episodes of `office` and `tabletop`, 3 of `yard` and `objects`): 7.68
-#: against 5.52, 4.24 against 7.87 (3 episodes), 8.44 against 6.26 and 6.73 against 23.99 % drift.
+#: against 5.52, 4.24 against 8.35, 8.44 against 6.26 and 6.73 against 23.99 % drift.
 STRIDE_RANGE = (DEFAULT_STRIDE, 8)
 TARGET_STEP_PX = 1.5
 #: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
