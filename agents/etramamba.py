@@ -97,14 +97,15 @@ DEFAULT_QUERIES = 32
 #: 6.4, 4.8 and 5.7 %; on `tabletop` (3 episodes; they prompted the larger strides, `office` chose among
 #: them) strides 2-6 drifted 19.2, 10.1, 6.8, 5.4 and 5.3 %.
 DEFAULT_STRIDE = 4
-#: The adaptive stride's bounds and the image motion per tracker step (px) it aims at (``stride=None``, the
-#: default). The least is :data:`DEFAULT_STRIDE`, what `office` chose; the most the best fixed stride on
-#: `tabletop` (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %); 1.5 px is where
-#: the model's steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px,
-#: 0.99-1.00 above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md).
-#: Against the fixed stride 4 (6 episodes of `office` and `tabletop`, 3 of `yard` and `objects`): 7.68
-#: against 5.52, 4.24 against 8.35, 8.44 against 6.26 and 6.73 against 23.99 % drift.
+#: The adaptive stride's bounds (``stride=None``, the default), and why it aims at :data:`TARGET_STEP_PX`.
+#: The least is :data:`DEFAULT_STRIDE`, what `office` chose; the most the best fixed stride on `tabletop`
+#: (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %). 1.5 px is where the model's
+#: steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px, 0.99-1.00
+#: above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md). Against
+#: the fixed stride 4 (6 episodes of `office` and `tabletop`, 3 of `yard` and `objects`): 7.68 against
+#: 5.52, 4.24 against 8.35, 8.44 against 6.26 and 6.73 against 23.99 % drift.
 STRIDE_RANGE = (DEFAULT_STRIDE, 8)
+#: The image motion (px) per tracker step that the adaptive stride aims at (see :data:`STRIDE_RANGE`).
 TARGET_STEP_PX = 1.5
 #: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
 #: stage-9 weights, groups in phase, stride 3) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average:
