@@ -274,7 +274,11 @@ class ETraMambaAgent(Agent):
                 f"ETraMambaAgent: stride_range must be two integers 1 <= lo <= hi, got {stride_range!r}"
             )
         lo, hi = bounds
-        if not target_step_px > 0:
+        if (
+            isinstance(target_step_px, bool)
+            or not isinstance(target_step_px, int | float)
+            or not target_step_px > 0
+        ):
             raise EtsimError(f"ETraMambaAgent: target_step_px must be > 0, got {target_step_px!r}")
         if depth_from not in DEPTH_FROM:
             raise EtsimError(f"ETraMambaAgent: depth_from must be one of {DEPTH_FROM}, got {depth_from!r}")

@@ -332,6 +332,7 @@ def test_the_adaptive_stride_follows_the_features_image_speed(checkpoints, monke
         ({"stride_range": (5, 4)}, r"stride_range must be two integers 1 <= lo <= hi, got \(5, 4\)"),
         ({"stride_range": (4,)}, r"stride_range must be two integers 1 <= lo <= hi, got \(4,\)"),
         ({"target_step_px": 0.0}, "target_step_px must be > 0, got 0.0"),
+        ({"target_step_px": "1.5"}, "target_step_px must be > 0, got '1.5'"),
     ],
 )
 def test_a_bad_stride_is_refused_at_construction(checkpoints, options, message):
