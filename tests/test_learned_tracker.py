@@ -99,6 +99,38 @@ def test_streaming_steps_return_extrapolations_between_windows():
     np.testing.assert_allclose(states[11].xy, extrapolate_half(truth[6:12], 7)[-1], atol=1e-4)  # step 12
 
 
+def test_the_new_steps_are_extrapolated_in_time_when_the_step_length_changes():
+    """Points moving at a constant speed in px per second, sampled every 8/240 s up to step 11 and every
+    4/240 s after (an agent that shortened its stride): the line through the refined steps 6-11, at
+    step 12's time, is step 12's truth. By step index it would land a whole long step on (12 px)."""
+    cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
+    t = np.concatenate([np.arange(12) * 8.0, 88.0 + np.arange(1, T - 11) * 4.0]) / 240.0
+    truth = np.array([[10.0, 10.0], [25.0, 20.0], [40.0, 5.0]])[None] + 360.0 * t[:, None, None] * [1.0, 0.25]
+    events = [make_events([1], [1], [int(t[k] * 1e6) - 1], [True]) for k in range(T)]
+    depths = np.full((T, H, W), 2.0, np.float32)
+    tracker = LearnedTracker(_Oracle(cfg, truth))
+    tracker.init(
+        truth[0], np.zeros((H, W), np.float32), t[0], Sensor(K, W, H), depth=depths[0], events=events[0]
+    )
+    states = [tracker.step(events[k], t[k], depth=depths[k]) for k in range(1, 14)]
+    np.testing.assert_allclose(states[11].xy, truth[12], atol=1e-6)
+    np.testing.assert_allclose(states[12].xy, truth[13], atol=1e-6)
+    assert np.abs(extrapolate_half(truth[6:12], 7)[-1] - truth[12]).max() > 5.0  # what index would give
+
+
+def test_extrapolation_by_time_is_the_step_one_for_even_steps_and_exact_for_a_line():
+    rng = np.random.default_rng(3)
+    known = rng.normal(size=(6, 4, 2))
+    even = 0.25 + np.arange(12) / 60.0
+    assert np.array_equal(extrapolate_half(known, 12, even), extrapolate_half(known, 12))
+    times = np.array([0.0, 2, 4, 6, 8, 10, 11, 12, 13, 14, 15, 16]) / 240.0
+    line = 3.0 + 700.0 * times[:, None, None] * rng.normal(size=(1, 4, 2))
+    np.testing.assert_allclose(extrapolate_half(line[:6], 12, times), line, atol=1e-9)
+    np.testing.assert_allclose(extrapolate_half(line[:3], 12, times), line, atol=1e-9)  # the short-fit line
+    with pytest.raises(EtsimError, match="12 steps need 12 times, got 11"):
+        extrapolate_half(known, 12, times[:11])
+
+
 def test_fresh_marks_the_windows_ends_and_map_depth_reads_each_steps_map_there():
     """The stand-in model answers depth 2 m; every step's map is a ramp (1 m + 0.05 m/px x + 0.01 m per
     step), which bilinear sampling reads exactly: at a window's end ``depth_from="model"`` gives 2 m, "map"

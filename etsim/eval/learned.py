@@ -317,14 +317,14 @@ class LearnedTracker:
         return np.where(ok, d, fallback)
 
     def _extend(self, k: int) -> None:
-        """Initial estimates for new step ``k``: extrapolated from the refined ones (constant before any)."""
+        """Initial estimates of new step ``k``: the refined ones extrapolated in time (constant before)."""
         if self._refined == 0:
             xy, z = self._xy[-1], self._z[-1]
         else:
             lo = max(0, self._refined - self.stride)
-            span = k - lo + 1
-            xy = extrapolate_half(np.stack(self._xy[lo : self._refined]), span)[-1]
-            z = extrapolate_half(np.stack(self._z[lo : self._refined])[..., None], span)[-1, :, 0]
+            span, times = k - lo + 1, self._times[lo : k + 1]  # by time: an agent's stride may change
+            xy = extrapolate_half(np.stack(self._xy[lo : self._refined]), span, times)[-1]
+            z = extrapolate_half(np.stack(self._z[lo : self._refined])[..., None], span, times)[-1, :, 0]
         self._xy.append(xy)
         self._z.append(z)
         self._logit.append(self._logit[-1].copy())

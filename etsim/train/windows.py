@@ -61,38 +61,55 @@ SPLINE_LAM = 10.0
 
 @functools.cache
 def extrapolation_operator(known: int, total: int) -> np.ndarray:
-    """The (total - known, known) matrix taking known positions to the extrapolated ones.
+    """The (total - known, known) matrix taking known positions to the extrapolated ones, steps evenly spaced.
 
     The smoothing cubic spline is linear in the data for a fixed lam, so the operator is the spline of
     each unit vector; past the last knot it continues linearly with its end slope (a natural spline's
     extension). With fewer than 5 steps, too few for the spline, it is the least-squares line (the
     spline's limit for large lam).
     """
-    t = np.arange(known, dtype=np.float64)
-    future = np.arange(known, total, dtype=np.float64)
+    return _spline_operator(np.arange(known, dtype=np.float64), np.arange(known, total, dtype=np.float64))
+
+
+def _spline_operator(t: np.ndarray, future: np.ndarray) -> np.ndarray:
+    """:func:`extrapolation_operator` for known steps at abscissae ``t`` and new ones at ``future``."""
+    known = len(t)
     if known < 5:
         A = np.stack([t, np.ones_like(t)], axis=1)
         return np.stack([future, np.ones_like(future)], axis=1) @ np.linalg.pinv(A)
-    cols = []
-    for j in range(known):
-        spline = make_smoothing_spline(t, np.eye(known)[j], lam=SPLINE_LAM)
-        cols.append(spline(t[-1]) + spline.derivative()(t[-1]) * (future - t[-1]))
-    return np.stack(cols, axis=1)
+    spline = make_smoothing_spline(t, np.eye(known), lam=SPLINE_LAM)  # the unit vectors' splines at once
+    return spline(t[-1])[None, :] + spline.derivative()(t[-1])[None, :] * (future - t[-1])[:, None]
 
 
-def extrapolate_half(known: np.ndarray, total: int) -> np.ndarray:
+def extrapolate_half(known: np.ndarray, total: int, times: np.ndarray | None = None) -> np.ndarray:
     """Positions (total, ...) whose first ``len(known)`` steps are ``known``, the rest extrapolated.
 
     The extrapolation is a smoothing cubic spline (scipy ``make_smoothing_spline``, lam
-    :data:`SPLINE_LAM`) through the known steps, continued linearly; one known step repeats.
+    :data:`SPLINE_LAM`) through the known steps, continued linearly; one known step repeats. ``times``
+    (total,), the steps' times: where they are not evenly spaced (an agent that changes its stride), the
+    spline runs on them in units of the known steps' mean spacing, so that a new step half as long as
+    the known ones moves half as far.
     """
     k = len(known)
     if k >= total:
         return known[:total].copy()
     if k == 1:
         return np.repeat(known, total, axis=0)
-    E = extrapolation_operator(k, total)
+    if times is None or _evenly_spaced(times, total):
+        E = extrapolation_operator(k, total)
+    else:
+        t = np.asarray(times, dtype=np.float64)
+        u = (t - t[0]) * ((k - 1) / (t[k - 1] - t[0]))
+        E = _spline_operator(u[:k], u[k:])
     return np.concatenate([known, np.tensordot(E, known, axes=(1, 0))], axis=0)
+
+
+def _evenly_spaced(times: np.ndarray, total: int) -> bool:
+    """Whether ``total`` step times are evenly spaced (to float rounding); a wrong count is an error."""
+    dt = np.diff(np.asarray(times, dtype=np.float64))
+    if dt.size != total - 1:
+        raise EtsimError(f"extrapolate_half: {total} steps need {total} times, got {dt.size + 1}")
+    return bool(np.allclose(dt, dt[0], rtol=1e-6, atol=0.0))
 
 
 @dataclass(frozen=True)
