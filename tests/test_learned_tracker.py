@@ -102,7 +102,7 @@ def test_streaming_steps_return_extrapolations_between_windows():
 def test_the_new_steps_are_extrapolated_in_time_when_the_step_length_changes():
     """Points moving at a constant speed in px per second, sampled every 8/240 s up to step 11 and every
     4/240 s after (an agent that shortened its stride): the line through the refined steps 6-11, at
-    step 12's time, is step 12's truth. By step index it would land a whole long step on (12 px)."""
+    step 12's time, is step 12's truth. By step index it would move a long step, 12 px where they move 6."""
     cfg = ModelConfig(d_model=8, d_state=2, cnn_channels=(4,), cnn_strides=(2,), patch_size=7)
     t = np.concatenate([np.arange(12) * 8.0, 88.0 + np.arange(1, T - 11) * 4.0]) / 240.0
     truth = np.array([[10.0, 10.0], [25.0, 20.0], [40.0, 5.0]])[None] + 360.0 * t[:, None, None] * [1.0, 0.25]
