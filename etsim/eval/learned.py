@@ -24,7 +24,7 @@ from etsim.eval.trackers import Sensor, TrackStep, check_image, check_queries, c
 from etsim.events.representations import DEFAULT_REPRESENTATION, events_from_sbt, represent
 from etsim.events.types import to_us
 from etsim.models.etramamba import ETraMamba, WindowInputs
-from etsim.train.windows import extrapolate_half, window_ending_at
+from etsim.train.windows import extrapolation_weights, window_ending_at
 
 #: Where a tracker's refined steps take their depth from (``LearnedTracker(depth_from=...)``), per mode: the
 #: model's own estimate, or the sensor read at the model's refined pixel (the depth map; the stereo match).
@@ -322,9 +322,10 @@ class LearnedTracker:
             xy, z = self._xy[-1], self._z[-1]
         else:
             lo = max(0, self._refined - self.stride)
-            span, times = k - lo + 1, self._times[lo : k + 1]  # by time: an agent's stride may change
-            xy = extrapolate_half(np.stack(self._xy[lo : self._refined]), span, times)[-1]
-            z = extrapolate_half(np.stack(self._z[lo : self._refined])[..., None], span, times)[-1, :, 0]
+            # by time (an agent's stride may change); xy and z share the weights of step k
+            E = extrapolation_weights(self._refined - lo, k - lo + 1, self._times[lo : k + 1])
+            xy = np.tensordot(E, np.stack(self._xy[lo : self._refined]), axes=(1, 0))[-1]
+            z = np.tensordot(E, np.stack(self._z[lo : self._refined])[..., None], axes=(1, 0))[-1, :, 0]
         self._xy.append(xy)
         self._z.append(z)
         self._logit.append(self._logit[-1].copy())

@@ -93,15 +93,22 @@ def extrapolate_half(known: np.ndarray, total: int, times: np.ndarray | None = N
     k = len(known)
     if k >= total:
         return known[:total].copy()
-    if k == 1:
-        return np.repeat(known, total, axis=0)
+    return np.concatenate([known, np.tensordot(extrapolation_weights(k, total, times), known, axes=(1, 0))])
+
+
+def extrapolation_weights(known: int, total: int, times: np.ndarray | None = None) -> np.ndarray:
+    """The (total - known, known) operator of :func:`extrapolate_half` (``known < total``).
+
+    Several arrays of the same steps share one (the tracker's positions and depths). One known step
+    repeats: a column of ones.
+    """
+    if known == 1:
+        return np.ones((total - 1, 1))
     if times is None or _evenly_spaced(times, total):
-        E = extrapolation_operator(k, total)
-    else:
-        t = np.asarray(times, dtype=np.float64)
-        u = (t - t[0]) * ((k - 1) / (t[k - 1] - t[0]))
-        E = _spline_operator(u[:k], u[k:])
-    return np.concatenate([known, np.tensordot(E, known, axes=(1, 0))], axis=0)
+        return extrapolation_operator(known, total)
+    t = np.asarray(times, dtype=np.float64)
+    u = (t - t[0]) * ((known - 1) / (t[known - 1] - t[0]))
+    return _spline_operator(u[:known], u[known:])
 
 
 def _evenly_spaced(times: np.ndarray, total: int) -> bool:
