@@ -51,8 +51,8 @@ The bundled scenes' features move 0.05-0.94 px per env step, so no fixed stride 
 default (``stride=None``) the stride adapts: 8 from reset, then at each window end all groups share,
 ``round(1.5 px / v)`` within 4..8 (:data:`STRIDE_RANGE`, :data:`TARGET_STEP_PX`), with ``v`` the median
 speed of the features alive at this and the previous shared end, from the model's own estimates. A
-change applies from the next tracker step on, so a window may hold steps of two lengths: the tracker's
-extrapolation of the next half window is per step, as for equal steps, and its refinement corrects it.
+change applies from the next tracker step on, so a window may hold steps of two lengths: the tracker
+extrapolates its new steps by their times (``etsim.train.windows.extrapolate_half``), not their index.
 """
 
 from __future__ import annotations
@@ -102,8 +102,9 @@ DEFAULT_STRIDE = 4
 #: (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %). 1.5 px is where the model's
 #: steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px, 0.99-1.00
 #: above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md). Against
-#: the fixed stride 4 (6 episodes of `office` and `tabletop`, 3 of `yard` and `objects`): 7.68 against
-#: 5.52, 4.24 against 8.35, 8.44 against 6.26 and 6.73 against 23.99 % drift.
+#: the fixed stride 4 (6 episodes each; the fixed stride's `yard` and `objects` over 3): 4.91 against
+#: 5.52 (`office`), 4.50 against 8.35 (`tabletop`), 6.08 against 6.26 (`yard`) and 7.44 against 23.99 %
+#: (`objects`) drift.
 STRIDE_RANGE = (DEFAULT_STRIDE, 8)
 #: The image motion (px) per tracker step that the adaptive stride aims at (see :data:`STRIDE_RANGE`).
 TARGET_STEP_PX = 1.5
