@@ -22,3 +22,4 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/events.py
 	$(PY) benchmarks/dataset.py
 	$(PY) benchmarks/tracker.py
+	$(PY) benchmarks/env.py --threads 2
