@@ -109,6 +109,19 @@ def test_klt_loses_points_without_events_and_keeps_them_still(scene):
     assert np.all(later.confidence == 0)
 
 
+def test_without_events_before_t0_the_points_hold_until_the_first_frame(scene):
+    """A sequence that starts where the recording does: no frame at t0, LK starts from the first step's."""
+    _, timestamps, events, queries = scene
+    late = [np.empty(0, EVENT_DTYPE), *events[1:]]
+    truth = queries[None] + VELOCITY * np.arange(STEPS)[:, None, None]
+    out = run_tracker(KLT(), queries, REF, timestamps, late, SENSOR)
+    np.testing.assert_array_equal(out["xy"][1], queries)  # nothing to track from yet: held
+    assert np.abs(out["xy"][1:] - (truth[1:] - VELOCITY)).max() < 1.0  # then one step behind the truth
+    assert np.all(out["confidence"][2:] > 0.5)
+    cv = run_tracker(ConstantVelocity(), queries, REF, timestamps, late, SENSOR)
+    assert np.abs(cv["xy"][-1] - truth[-1]).max() < 1.5  # measured between the first two frames
+
+
 def test_constant_velocity_extrapolates_the_first_klt_measurement(scene):
     _, timestamps, events, queries = scene
     klt = run_tracker(KLT(), queries, REF, timestamps, events, SENSOR)

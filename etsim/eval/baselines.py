@@ -40,6 +40,18 @@ def event_image(events: np.ndarray, sensor: Sensor, blur_sigma: float = FRAME_BL
     return cv2.GaussianBlur(frame, (0, 0), blur_sigma) if blur_sigma > 0 else frame
 
 
+def _first_frame(events: np.ndarray | None, sensor: Sensor, blur_sigma: float) -> np.ndarray | None:
+    """The event frame LK starts from: that of the window ending at t0, or None if nothing was recorded.
+
+    A sequence that starts where the recording does has no event before t0; its all-128 frame gives LK
+    nothing to follow, and it lost every point at the first step (KLT scored 0 on the 3 such sequences
+    of small's test split). Without a frame the points hold until the first step's frame is in.
+    """
+    if events is None or len(events) == 0:
+        return None
+    return event_image(events, sensor, blur_sigma)
+
+
 def bilinear(image: np.ndarray, xy: np.ndarray) -> np.ndarray:
     """Bilinear samples (N,) of a (H, W) image at points (N, 2); NaN outside ``[0, W-1] x [0, H-1]``."""
     H, W = image.shape
@@ -171,10 +183,10 @@ class KLT(_Tracker2D):
         events: np.ndarray | None = None,
         events_right: np.ndarray | None = None,
     ) -> TrackStep:
-        """Store the queries and, from ``events`` (the window ending at ``t0``), the first event frame."""
+        """Store the queries and the first event frame (:func:`_first_frame`, the window ending at t0)."""
         self._xy = self._start(queries_xy, ref_gray, t0, sensor, depth)
         self._conf = np.ones(len(self._xy))
-        self._prev = None if events is None else event_image(events, sensor, self.blur_sigma)
+        self._prev = _first_frame(events, sensor, self.blur_sigma)
         return TrackStep(self._xy.copy(), self._conf.copy())
 
     def step(
@@ -223,10 +235,10 @@ class ConstantVelocity(_Tracker2D):
         events: np.ndarray | None = None,
         events_right: np.ndarray | None = None,
     ) -> TrackStep:
-        """Store the queries and, from ``events`` (the window ending at ``t0``), the first event frame."""
+        """Store the queries and the first event frame (:func:`_first_frame`, the window ending at t0)."""
         self._q = self._start(queries_xy, ref_gray, t0, sensor, depth)
         self._t0, self._velocity, self._conf = float(t0), None, np.ones(len(self._q))
-        self._prev = None if events is None else event_image(events, sensor, self._klt.blur_sigma)
+        self._prev = _first_frame(events, sensor, self._klt.blur_sigma)
         self._t_prev = self._t0
         return TrackStep(self._q.copy(), self._conf.copy())
 
