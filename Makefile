@@ -11,7 +11,7 @@ $(VENV)/.installed: pyproject.toml
 
 .PHONY: demo test bench
 demo: $(VENV)/.installed
-	OMP_NUM_THREADS=1 $(VENV)/bin/etsim demo
+	$(VENV)/bin/etsim demo
 
 test: $(VENV)/.installed
 	$(VENV)/bin/ruff check .
