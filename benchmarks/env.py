@@ -8,11 +8,12 @@ time: the env's renderer and pixel model are the same for every agent and benchm
 ``benchmarks/render.py`` and ``benchmarks/events.py``; the whole-loop number is printed beside it).
 
 As ``benchmarks/tracker.py`` does, each agent first plays an untimed warm-up episode (``--warmup``
-sim seconds, the same seed, so the same first steps): a process's first model calls load the compiled
-kernels and build oneDNN's primitives (about 0.3 s of an E-TraMamba 2 s episode's 3.3 s when timed
-cold). Then the episode runs ``--repeats`` times (the same seed, the same work) and each part is the
-median; ``startup_s`` is that one-off cost: the warm-up's agent time over the median warm agent time of
-the same first steps.
+sim seconds, by default the whole episode; the same seed, so the same steps): a process's first model
+calls load the compiled kernels and oneDNN builds a primitive for each new input shape (an E-TraMamba
+2 s episode took 3.31 s of agent time cold, 3.02-3.04 s when played again in the same process). Then
+the episode runs ``--repeats`` times (the same work each time) and each part is the median;
+``startup_s`` is that one-off cost: the warm-up's agent time over the median warm agent time of the
+same steps.
 
 The E-TraMamba agent runs the shipped ``checkpoints/small_mono/model.pt`` (``small_stereo`` with
 ``--stereo``), ``--checkpoint`` another, or ``--random-model PRESET`` random weights of a model preset
@@ -25,7 +26,7 @@ Usage: python benchmarks/env.py [--seconds S] [--agents a,b] [--width W --height
 the closed loop (its episode ends early, its first steps' warm-up windows dominate) is timed over the
 whole episode too.
 ``--quick`` (a smoke run, seconds): 96 x 72, 0.1 s, one torch thread, random ``small_mono`` weights, one
-repeat, a 0.05 s warm-up.
+repeat.
 Prints a JSON record (with the machine and its load) and a short table.
 """
 
@@ -153,7 +154,7 @@ def main() -> None:
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's; --quick: 1)")
     parser.add_argument("--repeats", type=int, help="timed episodes per agent (median; default 3)")
     parser.add_argument(
-        "--warmup", type=float, help="sim s of the untimed warm-up episode (default 0.5; 0: none)"
+        "--warmup", type=float, help="sim s of the untimed warm-up episode (default: --seconds; 0: none)"
     )
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     parser.add_argument("--quick", action="store_true", help="smoke run: 96 x 72, 0.1 s, random small_mono")
@@ -166,7 +167,7 @@ def main() -> None:
     args = parser.parse_args()
     args.seconds = args.seconds or (0.1 if args.quick else 2.0)
     args.repeats = args.repeats or (1 if args.quick else 3)
-    args.warmup = args.warmup if args.warmup is not None else (0.05 if args.quick else 0.5)
+    args.warmup = args.seconds if args.warmup is None else args.warmup
     if args.repeats < 1 or not 0 <= args.warmup:
         parser.error(f"need --repeats >= 1 and --warmup >= 0, got {args.repeats} and {args.warmup}")
     args.width = args.width or (96 if args.quick else 346)
