@@ -41,7 +41,6 @@ import time
 from pathlib import Path
 
 import gymnasium as gym
-import numba
 import torch
 from machine import machine
 
@@ -51,6 +50,7 @@ from etsim.files import write_text_atomic
 from etsim.models.config import PRESETS, load_model_config
 from etsim.models.etramamba import ETraMamba
 from etsim.scene.library import DEFAULT_SCENE
+from etsim.threads import set_cpu_threads
 from etsim.train.checkpoint import save_checkpoint
 
 TARGET_SIM_PER_WALL = 0.5
@@ -174,10 +174,8 @@ def main() -> None:
     args.height = args.height or (72 if args.quick else 260)
     if args.quick and not args.checkpoint:
         args.random_model = args.random_model or ("small_stereo" if args.stereo else "small_mono")
-    if args.threads or args.quick:  # numba's OpenMP regions (the env's pixel model) reset OpenMP's thread
-        threads = args.threads or 1  # count to numba's own, torch's included: set both
-        torch.set_num_threads(threads)
-        numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    if args.threads or args.quick:  # torch's and numba's: numba's layer resets torch's (etsim.threads)
+        set_cpu_threads(args.threads or 1)
     agents = [a.strip() for a in args.agents.split(",") if a.strip()]
     load_before = os.getloadavg()[0]
     with tempfile.TemporaryDirectory() as tmp:

@@ -41,7 +41,6 @@ import statistics
 import time
 from collections.abc import Callable
 
-import numba
 import torch
 import torch.nn.functional as F
 from machine import machine
@@ -53,6 +52,7 @@ from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
 from etsim.models.loss import Targets
 from etsim.models.mamba import param_groups
 from etsim.models.selective_scan import scan_backend
+from etsim.threads import set_cpu_threads
 from etsim.train.config import TrainConfig
 from etsim.train.trainer import optimizer_step, window_inputs
 
@@ -439,8 +439,7 @@ def main() -> None:
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     args = parser.parse_args()
     if args.threads or args.quick:
-        torch.set_num_threads(args.threads or 1)
-        numba.set_num_threads(min(args.threads or 1, numba.config.NUMBA_NUM_THREADS))
+        set_cpu_threads(args.threads or 1)
     args.warmup = args.warmup if args.warmup is not None else (1 if args.quick else 2)
     args.repeats = args.repeats or (3 if args.quick else 10)
     args.train_steps = args.train_steps or (2 if args.quick else 5)

@@ -476,3 +476,10 @@ def test_demo_without_the_shipped_checkpoint_names_it_and_its_training(tmp_path,
     err = capsys.readouterr().err
     assert str(missing[False]) in err and "etsim train --config small_mono" in err
     assert not (tmp_path / "demo").exists()
+
+
+@pytest.mark.parametrize("command", [["eval", "vo", "--agents", "oracle"], ["demo"]])
+def test_a_bad_thread_count_is_an_error_naming_the_option(tmp_path, capsys, command):
+    assert main([*command, "--threads", "0", "--out", str(tmp_path / "out")]) == 2
+    assert "--threads: threads must be a positive integer, got 0" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()

@@ -9,7 +9,7 @@ import etsim
 
 #: Bottom to top; a module may import its own layer or any layer before it.
 LAYERS = [
-    {"errors", "config", "files", "geometry", "resources", "allocator"},
+    {"errors", "config", "files", "geometry", "resources", "allocator", "threads"},
     {"scene"},
     {"sim"},
     {"render"},

@@ -31,6 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--checkpoint", type=Path, help="E-TraMamba model (default: checkpoints/small_mono/model.pt)"
     )
     p.add_argument("--out", type=Path, default=Path("out/demo"))
+    p.add_argument("--threads", type=int, help="CPU threads for torch and numba (default: one per core)")
     p.set_defaults(run=run)
 
 
@@ -51,5 +52,6 @@ def run(args: argparse.Namespace) -> None:
             seed=0,
             image_rate=IMAGE_RATE_HZ,
             no_recording=False,
+            threads=args.threads,
         )
     )

@@ -16,6 +16,7 @@ from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
 from etsim.errors import EtsimError
 from etsim.scene.library import DEFAULT_SCENE
+from etsim.threads import set_cpu_threads
 from etsim.viz.contact_sheet import write_png
 from etsim.viz.recording import write_episode_recording
 from etsim.viz.trajectory_plot import trajectory_plot
@@ -49,6 +50,12 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
         "--image-rate", type=float, default=IMAGE_RATE_HZ, help="images per sim second in logs and recordings"
     )
     v.add_argument("--no-recording", action="store_true", help="skip the rerun recordings")
+    v.add_argument(
+        "--threads",
+        type=int,
+        help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
+        "at float rounding (etsim.threads)",
+    )
     v.set_defaults(run=run_vo)
 
 
@@ -70,6 +77,11 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
             raise EtsimError(f"--agents: {err}") from None
     if len(set(agents)) < len(agents):
         raise EtsimError(f"--agents: an agent is named twice in {args.agents!r}")
+    if args.threads is not None:
+        try:
+            set_cpu_threads(args.threads)
+        except EtsimError as err:
+            raise EtsimError(f"--threads: {err}") from None
     checkpoint = args.checkpoint
     if "etramamba" in agents and checkpoint is None:
         checkpoint = default_checkpoint(args.stereo)

@@ -1,0 +1,23 @@
+"""CPU threads for torch and numba together: numba's OpenMP layer resets the count both of them use.
+
+When numba's OpenMP threading layer starts (the first parallel region that runs on its pool; in the
+EventVO env, the pixel model's at the first step) it sets the process's OpenMP thread count to numba's
+own, and torch's intra-op pool reads that count: a ``torch.set_num_threads(1)`` (or
+``OMP_NUM_THREADS=1``) made before then lasts only until then. Setting numba's count too keeps both.
+"""
+
+from __future__ import annotations
+
+import numba
+import torch
+
+from etsim.errors import EtsimError
+
+
+def set_cpu_threads(n: int) -> int:
+    """Run torch and numba's parallel kernels on ``n`` threads (numba's at most its pool); numba's count."""
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
+        raise EtsimError(f"threads must be a positive integer, got {n!r}")
+    torch.set_num_threads(n)
+    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    return numba.get_num_threads()
