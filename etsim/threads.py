@@ -15,9 +15,14 @@ from etsim.errors import EtsimError
 
 
 def set_cpu_threads(n: int) -> int:
-    """Run torch and numba's parallel kernels on ``n`` threads (numba's at most its pool); numba's count."""
+    """Run torch and numba's parallel kernels on ``n`` threads; the count set, the same for both.
+
+    At most numba's pool (``NUMBA_NUM_THREADS``, one per core by default): numba's layer would bring
+    torch's count down to it anyway when it starts.
+    """
     if isinstance(n, bool) or not isinstance(n, int) or n < 1:
         raise EtsimError(f"threads must be a positive integer, got {n!r}")
-    torch.set_num_threads(n)
-    numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    return numba.get_num_threads()
+    count = min(n, numba.config.NUMBA_NUM_THREADS)
+    numba.set_num_threads(count)
+    torch.set_num_threads(count)
+    return count

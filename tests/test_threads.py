@@ -48,6 +48,14 @@ def test_one_thread_holds_through_the_pixel_model_only_when_numba_is_set_too():
     assert threads == numba.config.NUMBA_NUM_THREADS  # torch's count alone does not hold: why both are set
 
 
+def test_a_count_above_numba_pool_is_the_pool_for_both(monkeypatch):
+    calls = {}
+    monkeypatch.setattr(numba.config, "NUMBA_NUM_THREADS", 2)
+    monkeypatch.setattr(numba, "set_num_threads", lambda k: calls.setdefault("numba", k))
+    monkeypatch.setattr("torch.set_num_threads", lambda k: calls.setdefault("torch", k))
+    assert set_cpu_threads(16) == 2 and calls == {"numba": 2, "torch": 2}
+
+
 @pytest.mark.parametrize("bad", [0, -1, 1.5, True, "2"])
 def test_a_bad_count_is_an_error_naming_it(bad):
     with pytest.raises(EtsimError, match="threads must be a positive integer"):
