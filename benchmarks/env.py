@@ -134,9 +134,7 @@ def bench_agent(name: str, args: argparse.Namespace, checkpoint: Path | None) ->
         "features_per_step": round(last["features"] / steps, 2),
         "redetections": last["redetections"],
         "warmup_sim_s": warm["sim_s"] if warm else 0.0,
-        "startup_s": round(warm["agent_s"] - statistics.median(warm_prefix), 3)
-        if warm and warm_prefix and warm["steps"] == prefix
-        else None,
+        "startup_s": round(warm["agent_s"] - statistics.median(warm_prefix), 3) if warm_prefix else None,
     }
 
 

@@ -17,9 +17,7 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import h5py
-import numba
 import numpy as np
-import torch
 from tqdm import tqdm
 
 import etsim
@@ -39,6 +37,7 @@ from etsim.scene.build import BuiltScene
 from etsim.scene.generate import generate_scene
 from etsim.scene.spec import SceneSpec
 from etsim.sim import SceneSim
+from etsim.threads import set_cpu_threads
 from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
 
 
@@ -341,8 +340,7 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
 
 def _star(a: tuple) -> dict:
     """A pool or Ray worker's task: one torch and one numba thread, since the workers use every core."""
-    torch.set_num_threads(1)
-    numba.set_num_threads(1)
+    set_cpu_threads(1)
     return generate_one(*a)
 
 
