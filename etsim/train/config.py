@@ -26,6 +26,7 @@ PRESETS = (
     "small_mono_transposed",
     "small_mono_vflip",
     "small_mono_motion",
+    "small_mono_whole",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
