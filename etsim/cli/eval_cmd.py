@@ -6,7 +6,7 @@ import argparse
 from pathlib import Path
 
 from agents.etramamba import default_checkpoint
-from etsim.cli import eval_vo_cmd
+from etsim.cli import eval_replay_cmd, eval_vo_cmd
 from etsim.data.manifest import load_manifest
 from etsim.eval.tables import ablation_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
@@ -51,6 +51,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
     eval_vo_cmd.add_parser(actions)
+    eval_replay_cmd.add_parser(actions)
 
 
 def run_tracking(args: argparse.Namespace) -> None:

@@ -51,6 +51,8 @@ TABLE_COLUMNS = (
     ("feature_error_px", "feature err. (px)"),
     ("wall_s_per_sim_s", "wall s / sim s"),
 )
+#: EpisodeLog fields that logs of earlier builds lack: their defaults stand in.
+OPTIONAL = ("odometry_seed",)
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
 TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
 
@@ -110,6 +112,7 @@ class EpisodeLog:
     terminated: bool
     wall_s: float
     agent_s: float
+    odometry_seed: int = -1  # the env's VO seed; -1 in logs written before it was kept
 
     @property
     def sim_seconds(self) -> float:
@@ -129,13 +132,14 @@ class EpisodeLog:
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:
-                values = {f.name: data[f.name] for f in fields(cls)}
+                names = [f.name for f in fields(cls) if f.name in data or f.name not in OPTIONAL]
+                values = {name: data[name] for name in names}
         except KeyError as err:
             raise EtsimError(f"{path}: not an episode log (no array {err})") from None
         except (OSError, ValueError) as err:
             raise EtsimError(f"{path}: not a readable episode log ({err})") from None
         for f in fields(cls):
-            if f.type in ("str", "int", "float", "bool"):
+            if f.type in ("str", "int", "float", "bool") and f.name in values:
                 values[f.name] = {"str": str, "int": int, "float": float, "bool": bool}[f.type](
                     values[f.name]
                 )
@@ -168,6 +172,7 @@ def run_logged_episode(
     images: dict[str, list] = {"steps": [], "rgb": [], "events": [], "depth": []}
     start = time.perf_counter()
     obs, info = env.reset(seed=seed)
+    odometry_seed = base.odometry_seed
     clock = time.perf_counter()
     agent.reset(obs, info, base.sensor)
     agent_s = time.perf_counter() - clock
@@ -238,6 +243,7 @@ def run_logged_episode(
         terminated=bool(terminated),
         wall_s=float(wall_s),
         agent_s=float(agent_s),
+        odometry_seed=odometry_seed,
     )
 
 

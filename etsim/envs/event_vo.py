@@ -125,6 +125,8 @@ class EventVOEnv(gym.Env):
         self._pilot = Pilot(self.scene.trajectory, cfg.pilot)
         self._oracle = OracleFeatures(cfg.max_features, cfg.oracle)
         self._ticks: EventStream | None = None
+        #: The seed of this episode's VO RANSAC (drawn at reset from the episode's seed).
+        self.odometry_seed = -1
 
     def _observation_space(self) -> spaces.Dict:
         """The Dict space of the module docstring."""
@@ -162,7 +164,8 @@ class EventVOEnv(gym.Env):
         self._gt[0] = self._est[0] = sim.camera_pose(0)
         self._path = np.zeros(n)  # GT path length up to each step, m
         self._drift = 0.0
-        self._odometry = FeatureOdometry(self._gt[0], cfg.odometry, seed=int(self.np_random.integers(2**31)))
+        self.odometry_seed = int(self.np_random.integers(2**31))  # logged, so the VO can be replayed
+        self._odometry = FeatureOdometry(self._gt[0], cfg.odometry, seed=self.odometry_seed)
         self._last_features: Features | None = None
         oracle = self._oracle.reset(self._frame, sim, self.np_random)
         empty = np.zeros((2 * EVENT_BINS, cfg.height, cfg.width), np.float32)

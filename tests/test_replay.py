@@ -1,0 +1,69 @@
+"""`etsim eval replay`: a run's logged features through the VO again, exact with the run's own settings."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+import pytest
+
+from etsim.cli.main import main
+from etsim.envs.config import load_env_config
+from etsim.envs.evaluation import EpisodeLog
+from etsim.envs.replay import replay_estimate, replay_run
+
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
+
+
+@pytest.fixture(scope="module")
+def run(tmp_path_factory):
+    """A noisy oracle (its fits depend on the RANSAC seed) in `office`, 2 episodes of 0.1 s at 96 x 72."""
+    out = tmp_path_factory.mktemp("replay_run")
+    args = ["eval", "vo", "--agents", "oracle:0.005", "--scenes", "office", "--episodes", "2"]
+    args += ["--seconds", "0.1", "--width", "96", "--height", "72", "--no-recording", "--out", str(out)]
+    assert main(args) == 0
+    return out
+
+
+def test_the_runs_own_settings_give_the_logged_estimate_bit_for_bit(run):
+    odometry = load_env_config(None).odometry
+    results = replay_run(run, odometry)
+    episodes = results["agents"]["oracle:0.005"]["episodes"]
+    assert len(episodes) == 2 and all(e["same"] for e in episodes)
+    logged = json.loads((run / "results.json").read_text())["agents"]["oracle:0.005"]["episodes"]
+    for e, row in zip(episodes, logged, strict=True):
+        assert e["replayed_drift_pct"] == e["logged_drift_pct"] == row["drift_pct"] > 0
+    log = EpisodeLog.load(run / "oracle:0.005" / "office_000" / "episode.npz")
+    other_seed = replay_estimate(dataclasses.replace(log, odometry_seed=log.odometry_seed + 1), odometry)
+    assert not np.array_equal(other_seed, log.T_wc_est)  # the logged seed is what makes it exact
+
+
+def test_a_vo_that_never_fits_holds_the_first_pose(run):
+    """More inliers needed than there are features: every step predicts, at zero velocity."""
+    never = load_env_config(None).odometry.model_copy(update={"min_inliers": 1000})
+    log = EpisodeLog.load(run / "oracle:0.005" / "office_001" / "episode.npz")
+    est = replay_estimate(log, never)
+    np.testing.assert_allclose(est, np.broadcast_to(log.T_wc_gt[0], est.shape), atol=1e-12)
+    assert not np.allclose(log.T_wc_gt[-1], log.T_wc_gt[0])
+
+
+def test_the_command_writes_its_table_and_names_what_it_cannot_replay(run, tmp_path, capsys):
+    config = tmp_path / "env.yaml"
+    config.write_text("odometry:\n  keyframe_steps: 1\n")
+    assert main(["eval", "replay", str(run), "--config", str(config), "--out", str(tmp_path / "r")]) == 0
+    results = json.loads((tmp_path / "r" / "replay.json").read_text())
+    assert results["odometry"]["keyframe_steps"] == 1
+    assert not any(e["same"] for e in results["agents"]["oracle:0.005"]["episodes"])
+    table = (tmp_path / "r" / "table.md").read_text().splitlines()
+    assert table[2].startswith("| oracle:0.005 | 2 |") and table[2].endswith("| 0 of 2 |")
+    old = tmp_path / "old" / "oracle" / "office_000"
+    old.mkdir(parents=True)
+    with np.load(run / "oracle:0.005" / "office_000" / "episode.npz") as data:
+        np.savez(old / "episode.npz", **{k: data[k] for k in data.files if k != "odometry_seed"})
+    assert main(["eval", "replay", str(tmp_path / "old")]) == 2
+    assert "oracle:0.005 office_000: the log has no VO seed" in capsys.readouterr().err
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    assert main(["eval", "replay", str(empty)]) == 2
+    assert f"{empty}: no <agent>/<episode>/episode.npz" in capsys.readouterr().err
