@@ -16,18 +16,24 @@ from etsim.envs.replay import replay_estimate, replay_run
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
+#: The run's own VO settings: keyframes renewed every 6 steps (the bundled config: 48).
+RUN_ODOMETRY = {"keyframe_steps": 6}
+
+
 @pytest.fixture(scope="module")
 def run(tmp_path_factory):
     """A noisy oracle (its fits depend on the RANSAC seed) in `office`, 2 episodes of 0.1 s at 96 x 72."""
     out = tmp_path_factory.mktemp("replay_run")
+    config = out / "env.yaml"
+    config.write_text(f"odometry:\n  keyframe_steps: {RUN_ODOMETRY['keyframe_steps']}\n")
     args = ["eval", "vo", "--agents", "oracle:0.005", "--scenes", "office", "--episodes", "2"]
-    args += ["--seconds", "0.1", "--width", "96", "--height", "72", "--no-recording", "--out", str(out)]
-    assert main(args) == 0
-    return out
+    args += ["--seconds", "0.1", "--width", "96", "--height", "72", "--config", str(config)]
+    assert main([*args, "--no-recording", "--out", str(out / "run")]) == 0
+    return out / "run"
 
 
 def test_the_runs_own_settings_give_the_logged_estimate_bit_for_bit(run):
-    odometry = load_env_config(None).odometry
+    odometry = load_env_config({"odometry": RUN_ODOMETRY}).odometry
     results = replay_run(run, odometry)
     episodes = results["agents"]["oracle:0.005"]["episodes"]
     assert len(episodes) == 2 and all(e["same"] for e in episodes)
@@ -37,6 +43,19 @@ def test_the_runs_own_settings_give_the_logged_estimate_bit_for_bit(run):
     log = EpisodeLog.load(run / "oracle:0.005" / "office_000" / "episode.npz")
     other_seed = replay_estimate(dataclasses.replace(log, odometry_seed=log.odometry_seed + 1), odometry)
     assert not np.array_equal(other_seed, log.T_wc_est)  # the logged seed is what makes it exact
+
+
+def test_the_command_replays_the_runs_own_settings_unless_given_others(run, tmp_path):
+    assert main(["eval", "replay", str(run), "--out", str(tmp_path / "own")]) == 0
+    own = json.loads((tmp_path / "own" / "replay.json").read_text())
+    assert own["odometry"]["keyframe_steps"] == 6
+    assert all(e["same"] for e in own["agents"]["oracle:0.005"]["episodes"])
+    bundled = tmp_path / "bundled.yaml"
+    bundled.write_text("{}\n")
+    assert main(["eval", "replay", str(run), "--config", str(bundled), "--out", str(tmp_path / "b")]) == 0
+    other = json.loads((tmp_path / "b" / "replay.json").read_text())
+    assert other["odometry"]["keyframe_steps"] == 48
+    assert not any(e["same"] for e in other["agents"]["oracle:0.005"]["episodes"])
 
 
 def test_a_vo_that_never_fits_holds_the_first_pose(run):
@@ -61,9 +80,11 @@ def test_the_command_writes_its_table_and_names_what_it_cannot_replay(run, tmp_p
     old.mkdir(parents=True)
     with np.load(run / "oracle:0.005" / "office_000" / "episode.npz") as data:
         np.savez(old / "episode.npz", **{k: data[k] for k in data.files if k != "odometry_seed"})
-    assert main(["eval", "replay", str(tmp_path / "old")]) == 2
+    assert main(["eval", "replay", str(tmp_path / "old"), "--config", str(config)]) == 2
     assert "oracle:0.005 office_000: the log has no VO seed" in capsys.readouterr().err
     empty = tmp_path / "empty"
     empty.mkdir()
-    assert main(["eval", "replay", str(empty)]) == 2
+    assert main(["eval", "replay", str(empty), "--config", str(config)]) == 2
     assert f"{empty}: no <agent>/<episode>/episode.npz" in capsys.readouterr().err
+    assert main(["eval", "replay", str(empty)]) == 2
+    assert f"{empty / 'results.json'}: no env config to replay" in capsys.readouterr().err

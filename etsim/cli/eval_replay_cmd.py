@@ -9,7 +9,9 @@ from typing import Any
 
 from etsim.envs.config import load_env_config
 from etsim.envs.replay import replay_run, replay_table
+from etsim.errors import EtsimError
 from etsim.files import write_text_atomic
+from etsim.vo.odometry import OdometryConfig
 
 
 def add_parser(actions: argparse._SubParsersAction) -> None:
@@ -21,7 +23,7 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
     r.add_argument(
         "--config",
         type=Path,
-        help="env config YAML whose `odometry` section to replay (default: configs/env/default.yaml)",
+        help="env config YAML whose `odometry` section to replay (default: the run's own, RUN/results.json)",
     )
     r.add_argument("--out", type=Path, help="where replay.json and table.md go (default: RUN/replay)")
     r.set_defaults(run=run_replay)
@@ -29,7 +31,7 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
 
 def run_replay(args: argparse.Namespace) -> dict[str, Any]:
     """Replay, write replay.json and table.md, print the table; return the results."""
-    odometry = load_env_config(args.config).odometry
+    odometry = load_env_config(args.config).odometry if args.config else _run_odometry(args.run_dir)
     results = replay_run(args.run_dir, odometry)
     results["odometry"] = odometry.model_dump(mode="json")
     out = args.out if args.out is not None else args.run_dir / "replay"
@@ -39,3 +41,13 @@ def run_replay(args: argparse.Namespace) -> dict[str, Any]:
     print(table, end="")
     print(f"wrote {out / 'replay.json'} and table.md")
     return results
+
+
+def _run_odometry(run_dir: Path) -> OdometryConfig:
+    """The VO settings the run was made with: ``config.odometry`` of its ``results.json``."""
+    path = run_dir / "results.json"
+    try:
+        config = json.loads(path.read_text())["config"]
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise EtsimError(f"{path}: no env config to replay ({err!r}); pass --config") from None
+    return load_env_config(config).odometry
