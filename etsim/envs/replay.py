@@ -40,7 +40,7 @@ def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
 
     Returns ``{"agents": {NAME: {"mean": {...}, "episodes": [{...}]}}}`` (``results.json``'s schema), each
     ``{...}`` holding ``logged_<key>`` and ``replayed_<key>`` for :data:`REPLAY_KEYS`; an episode also
-    holds ``same`` (the replayed estimate equals the logged one exactly).
+    holds ``same`` (the replayed estimate equals the logged one exactly), the mean its share.
     """
     run = Path(run)
     logs = sorted(run.glob("*/*/episode.npz"))
