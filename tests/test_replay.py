@@ -45,17 +45,20 @@ def test_the_runs_own_settings_give_the_logged_estimate_bit_for_bit(run):
     assert not np.array_equal(other_seed, log.T_wc_est)  # the logged seed is what makes it exact
 
 
+def _replay(run, out, *options) -> tuple[int, list[bool]]:
+    """`etsim eval replay RUN --out OUT [options]`: keyframe_steps, and each episode the same?."""
+    assert main(["eval", "replay", str(run), *options, "--out", str(out)]) == 0
+    results = json.loads((out / "replay.json").read_text())
+    return results["odometry"]["keyframe_steps"], [
+        e["same"] for e in results["agents"]["oracle:0.005"]["episodes"]
+    ]
+
+
 def test_the_command_replays_the_runs_own_settings_unless_given_others(run, tmp_path):
-    assert main(["eval", "replay", str(run), "--out", str(tmp_path / "own")]) == 0
-    own = json.loads((tmp_path / "own" / "replay.json").read_text())
-    assert own["odometry"]["keyframe_steps"] == 6
-    assert all(e["same"] for e in own["agents"]["oracle:0.005"]["episodes"])
+    assert _replay(run, tmp_path / "own") == (6, [True, True])
     bundled = tmp_path / "bundled.yaml"
     bundled.write_text("{}\n")
-    assert main(["eval", "replay", str(run), "--config", str(bundled), "--out", str(tmp_path / "b")]) == 0
-    other = json.loads((tmp_path / "b" / "replay.json").read_text())
-    assert other["odometry"]["keyframe_steps"] == 48
-    assert not any(e["same"] for e in other["agents"]["oracle:0.005"]["episodes"])
+    assert _replay(run, tmp_path / "b", "--config", str(bundled)) == (48, [False, False])
 
 
 def test_a_vo_that_never_fits_holds_the_first_pose(run):
@@ -70,10 +73,7 @@ def test_a_vo_that_never_fits_holds_the_first_pose(run):
 def test_the_command_writes_its_table_and_names_what_it_cannot_replay(run, tmp_path, capsys):
     config = tmp_path / "env.yaml"
     config.write_text("odometry:\n  keyframe_steps: 1\n")
-    assert main(["eval", "replay", str(run), "--config", str(config), "--out", str(tmp_path / "r")]) == 0
-    results = json.loads((tmp_path / "r" / "replay.json").read_text())
-    assert results["odometry"]["keyframe_steps"] == 1
-    assert not any(e["same"] for e in results["agents"]["oracle:0.005"]["episodes"])
+    assert _replay(run, tmp_path / "r", "--config", str(config)) == (1, [False, False])
     table = (tmp_path / "r" / "table.md").read_text().splitlines()
     assert table[2].startswith("| oracle:0.005 | 2 |") and table[2].endswith("| 0 of 2 |")
     old = tmp_path / "old" / "oracle" / "office_000"

@@ -20,7 +20,7 @@ import json
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, fields
+from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -51,8 +51,6 @@ TABLE_COLUMNS = (
     ("feature_error_px", "feature err. (px)"),
     ("wall_s_per_sim_s", "wall s / sim s"),
 )
-#: EpisodeLog fields that logs of earlier builds lack: their defaults stand in.
-OPTIONAL = ("odometry_seed",)
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
 TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
 
@@ -132,7 +130,8 @@ class EpisodeLog:
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:
-                names = [f.name for f in fields(cls) if f.name in data or f.name not in OPTIONAL]
+                # a field with a default (one that logs of earlier builds lack) may be missing
+                names = [f.name for f in fields(cls) if f.name in data or f.default is MISSING]
                 values = {name: data[name] for name in names}
         except KeyError as err:
             raise EtsimError(f"{path}: not an episode log (no array {err})") from None
@@ -172,7 +171,6 @@ def run_logged_episode(
     images: dict[str, list] = {"steps": [], "rgb": [], "events": [], "depth": []}
     start = time.perf_counter()
     obs, info = env.reset(seed=seed)
-    odometry_seed = base.odometry_seed
     clock = time.perf_counter()
     agent.reset(obs, info, base.sensor)
     agent_s = time.perf_counter() - clock
@@ -243,7 +241,7 @@ def run_logged_episode(
         terminated=bool(terminated),
         wall_s=float(wall_s),
         agent_s=float(agent_s),
-        odometry_seed=odometry_seed,
+        odometry_seed=base.odometry_seed,
     )
 
 

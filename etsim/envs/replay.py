@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from etsim.envs.evaluation import EpisodeLog, episode_metrics, mean_metrics
+from etsim.envs.evaluation import EpisodeLog, mean_metrics
 from etsim.errors import EtsimError
 from etsim.vo.metrics import trajectory_metrics
 from etsim.vo.odometry import FeatureOdometry, OdometryConfig
@@ -50,7 +50,7 @@ def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
     for path in logs:
         log = EpisodeLog.load(path)
         est = replay_estimate(log, config)
-        logged = episode_metrics(log)
+        logged = trajectory_metrics(log.t, log.T_wc_gt, log.T_wc_est)
         replayed = trajectory_metrics(log.t, log.T_wc_gt, est)
         row: dict[str, Any] = {"episode": log.episode, "scene": log.scene, "seed": log.seed}
         row |= {f"logged_{k}": logged[k] for k in REPLAY_KEYS}
