@@ -5,7 +5,8 @@
 # error grows with a feature's age, and the test split's and the closed loop's features outlive 24 steps.
 # Result (15 min, kept epoch 6, validation 1.80 px): test FA_5px 0.691 against stage 9's 0.677, RMSE_2D
 # 9.8 against 10.7 px; closed-loop `office` drift over 12 episodes 5.99 against 6.13 %, ATE 0.023 against
-# 0.030 m; not shipped yet (README, tracking section; docs/closed-loop-log.md).
+# 0.030 m; over 12 episodes in each of the 4 bundled scenes 7.31 against 6.59 %, so it is kept as
+# checkpoints/small_mono_stage10, not as the default (README, quick start and tracking section).
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

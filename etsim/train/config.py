@@ -27,6 +27,7 @@ PRESETS = (
     "small_mono_vflip",
     "small_mono_motion",
     "small_mono_whole",
+    "small_mono_whole_long",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
