@@ -15,7 +15,7 @@ import agents.etramamba as etramamba_agent
 import etsim
 from agents import ETraMambaAgent, KLTAgent, make_agent, run_episode
 from etsim.cli.main import main
-from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo
+from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo, sem_metrics, vo_table
 from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
 from etsim.eval.learned import LearnedTracker
 from etsim.events.representations import events_from_sbt, merge_sbt_max, sbt_max
@@ -388,6 +388,33 @@ def test_eval_vo_writes_the_schema_and_every_file(evaluated):
     assert len(log.image_steps) == 6 and log.rgb.shape == (6, 72, 96, 3) and log.depth.shape == (6, 72, 96)
     for agent in ("etramamba", "oracle"):
         assert (out / agent / "office_000" / "recording.rrd").stat().st_size > 10_000
+
+
+def test_the_standard_error_over_episodes_is_the_sample_sd_over_sqrt_n_and_shows_in_the_table():
+    """Drifts 2, 4, 9: mean 5, sample SD sqrt(26 / 2), SE sqrt(13 / 3) = 2.08; a NaN episode is left out."""
+    rows = [
+        {"seed": 0, "drift_pct": 2.0, "ATE_rmse_m": 0.1},
+        {"seed": 1, "drift_pct": 4.0, "ATE_rmse_m": float("nan")},
+        {"seed": 2, "drift_pct": 9.0, "ATE_rmse_m": 0.3},
+    ]
+    sem = sem_metrics(rows)
+    assert sem["drift_pct"] == pytest.approx((13 / 3) ** 0.5) and "seed" not in sem
+    assert sem["ATE_rmse_m"] == pytest.approx(0.1)  # 0.1 and 0.3: SD sqrt(0.02), n 2
+    assert np.isnan(sem_metrics(rows[:1])["drift_pct"])
+    results = {
+        "env": "etsim/EventVO-v0",
+        "scenes": ["office"],
+        "episodes": 3,
+        "seconds": 4.0,
+        "config": {"width": 346, "height": 260},
+        "agents": {
+            "many": {"mean": {"drift_pct": 5.0}, "sem": sem},
+            "one": {"mean": {"drift_pct": 2.0}, "sem": sem_metrics(rows[:1])},
+        },
+    }
+    header, _, many, one = vo_table(results).splitlines()[2:]
+    column = header.split(" | ").index("drift (%)")
+    assert many.split(" | ")[column] == "5 ± 2.1" and one.split(" | ")[column] == "2"
 
 
 def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):

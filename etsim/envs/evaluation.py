@@ -3,7 +3,7 @@
 :func:`run_logged_episode` plays one episode and keeps what a recording or a table needs
 (:class:`EpisodeLog`); :func:`evaluate_vo` runs every agent on every scene's episodes and writes::
 
-    OUT/results.json                  {"agents": {NAME: {"mean": {...}, "episodes": [{...}]}}, ...}
+    OUT/results.json                  {"agents": {NAME: {"mean", "sem", "episodes"}}, ...} (sem_metrics)
     OUT/table.md                      one row per agent (vo_table)
     OUT/<agent>/<scene>_<i>/gt.tum    true camera poses (TUM), est.tum the estimate, episode.npz the log
 
@@ -275,13 +275,30 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     }
 
 
+def _metric_values(rows: list[dict[str, Any]]) -> dict[str, np.ndarray]:
+    """Every numeric metric's values over the episodes, as floats (the seed is not a metric)."""
+    keys = [k for k, v in rows[0].items() if isinstance(v, int | float) and k != "seed"]
+    return {key: np.array([float(r[key]) for r in rows]) for key in keys}
+
+
 def mean_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
     """Mean over episodes of every numeric metric (NaN-aware; NaN where no episode has a value)."""
-    keys = [k for k, v in rows[0].items() if isinstance(v, int | float) and k != "seed"]
+    return {
+        key: float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
+        for key, values in _metric_values(rows).items()
+    }
+
+
+def sem_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
+    """Standard error of each mean over episodes (sample SD / sqrt(n) of the finite values; NaN below 2).
+
+    Closed-loop episodes scatter widely (one episode's drift % by 3-5 points in the bundled scenes), so a
+    mean is read with its standard error: two agents closer than about two of them are not told apart.
+    """
     out = {}
-    for key in keys:
-        values = np.array([float(r[key]) for r in rows])
-        out[key] = float(np.nanmean(values)) if np.isfinite(values).any() else math.nan
+    for key, values in _metric_values(rows).items():
+        finite = values[np.isfinite(values)]
+        out[key] = float(finite.std(ddof=1) / np.sqrt(finite.size)) if finite.size >= 2 else math.nan
     return out
 
 
@@ -344,7 +361,9 @@ def evaluate_vo(
             finally:
                 env.close()
     results = {
-        "agents": {name: {"mean": mean_metrics(r), "episodes": r} for name, r in rows.items()},
+        "agents": {
+            name: {"mean": mean_metrics(r), "sem": sem_metrics(r), "episodes": r} for name, r in rows.items()
+        },
         "env": env_id,
         "scenes": list(scenes),
         "episodes": episodes,
@@ -365,7 +384,10 @@ def _cell(value: float | None) -> str:
 
 
 def vo_table(results: dict[str, Any]) -> str:
-    """Markdown: one row per agent, the means over its episodes (:data:`TABLE_COLUMNS`)."""
+    """Markdown: one row per agent, the means over its episodes (:data:`TABLE_COLUMNS`).
+
+    With two episodes or more the drift's cell also gives its standard error (``5.99 ± 0.88``).
+    """
     scenes = ", ".join(Path(s).stem for s in results["scenes"])
     title = (
         f"### Closed-loop VO ({results['env']}, {scenes}; {results['episodes']} episode(s) of "
@@ -374,5 +396,9 @@ def vo_table(results: dict[str, Any]) -> str:
     lines = [title, "", "| agent | " + " | ".join(h for _, h in TABLE_COLUMNS) + " |"]
     lines.append("|---" * (len(TABLE_COLUMNS) + 1) + "|")
     for name, r in results["agents"].items():
-        lines.append(f"| {name} | " + " | ".join(_cell(r["mean"].get(k)) for k, _ in TABLE_COLUMNS) + " |")
+        cells = [_cell(r["mean"].get(k)) for k, _ in TABLE_COLUMNS]
+        sem = r.get("sem", {}).get("drift_pct", math.nan)
+        if math.isfinite(sem):
+            cells[[k for k, _ in TABLE_COLUMNS].index("drift_pct")] += f" ± {sem:.2g}"
+        lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
