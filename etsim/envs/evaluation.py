@@ -292,7 +292,7 @@ def mean_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
 def sem_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
     """Standard error of each mean over episodes (sample SD / sqrt(n) of the finite values; NaN below 2).
 
-    Closed-loop episodes scatter widely (one episode's drift % by 3-5 points in the bundled scenes), so a
+    Closed-loop episodes scatter widely (one episode's drift % by 2-5 points in the bundled scenes), so a
     mean is read with its standard error: two agents closer than about two of them are not told apart.
     """
     out = {}
@@ -395,10 +395,10 @@ def vo_table(results: dict[str, Any]) -> str:
     )
     lines = [title, "", "| agent | " + " | ".join(h for _, h in TABLE_COLUMNS) + " |"]
     lines.append("|---" * (len(TABLE_COLUMNS) + 1) + "|")
+    drift = [k for k, _ in TABLE_COLUMNS].index("drift_pct")
     for name, r in results["agents"].items():
         cells = [_cell(r["mean"].get(k)) for k, _ in TABLE_COLUMNS]
-        sem = r.get("sem", {}).get("drift_pct", math.nan)
-        if math.isfinite(sem):
-            cells[[k for k, _ in TABLE_COLUMNS].index("drift_pct")] += f" ± {sem:.2g}"
+        if math.isfinite(sem := r["sem"]["drift_pct"]):
+            cells[drift] += f" ± {sem:.2g}"
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
