@@ -3,7 +3,7 @@
 :func:`run_logged_episode` plays one episode and keeps what a recording or a table needs
 (:class:`EpisodeLog`); :func:`evaluate_vo` runs every agent on every scene's episodes and writes::
 
-    OUT/results.json                  {"agents": {NAME: {"mean", "sem", "episodes"}}, ...} (sem_metrics)
+    OUT/results.json                  {"agents": {NAME: {"mean", "sem", "episodes"}}, ...} (agent_summary)
     OUT/table.md                      one row per agent (vo_table)
     OUT/<agent>/<scene>_<i>/gt.tum    true camera poses (TUM), est.tum the estimate, episode.npz the log
 
@@ -302,6 +302,11 @@ def sem_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
+def agent_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
+    """One agent's entry of ``results.json``: ``{"mean", "sem", "episodes"}`` over its episode rows."""
+    return {"mean": mean_metrics(rows), "sem": sem_metrics(rows), "episodes": rows}
+
+
 def evaluate_vo(
     agents: dict[str, AgentFactory],
     scenes: list[str],
@@ -361,9 +366,7 @@ def evaluate_vo(
             finally:
                 env.close()
     results = {
-        "agents": {
-            name: {"mean": mean_metrics(r), "sem": sem_metrics(r), "episodes": r} for name, r in rows.items()
-        },
+        "agents": {name: agent_summary(r) for name, r in rows.items()},
         "env": env_id,
         "scenes": list(scenes),
         "episodes": episodes,

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from etsim.envs.evaluation import EpisodeLog, mean_metrics
+from etsim.envs.evaluation import EpisodeLog, agent_summary
 from etsim.errors import EtsimError
 from etsim.vo.metrics import trajectory_metrics
 from etsim.vo.odometry import FeatureOdometry, OdometryConfig
@@ -38,9 +38,10 @@ def replay_estimate(log: EpisodeLog, config: OdometryConfig) -> np.ndarray:
 def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
     """Replay every ``RUN/<agent>/<episode>/episode.npz``: per agent and episode, logged and replayed metrics.
 
-    Returns ``{"agents": {NAME: {"mean": {...}, "episodes": [{...}]}}}`` (``results.json``'s schema), each
-    ``{...}`` holding ``logged_<key>`` and ``replayed_<key>`` for :data:`REPLAY_KEYS`; an episode also
-    holds ``same`` (the replayed estimate equals the logged one exactly), the mean its share.
+    Returns ``{"agents": {NAME: {"mean": {...}, "sem": {...}, "episodes": [{...}]}}}`` (``results.json``'s
+    schema, :func:`~etsim.envs.evaluation.agent_summary`), each ``{...}`` holding ``logged_<key>`` and
+    ``replayed_<key>`` for :data:`REPLAY_KEYS`; an episode also holds ``same`` (the replayed estimate
+    equals the logged one exactly), the mean its share.
     """
     run = Path(run)
     logs = sorted(run.glob("*/*/episode.npz"))
@@ -57,7 +58,7 @@ def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
         row |= {f"replayed_{k}": replayed[k] for k in REPLAY_KEYS}
         row["same"] = bool(np.array_equal(est, log.T_wc_est))
         rows.setdefault(log.agent, []).append(row)
-    return {"agents": {name: {"mean": mean_metrics(r), "episodes": r} for name, r in rows.items()}}
+    return {"agents": {name: agent_summary(r) for name, r in rows.items()}}
 
 
 def replay_table(results: dict[str, Any]) -> str:
