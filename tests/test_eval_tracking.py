@@ -16,7 +16,20 @@ def evaluated(ci_dataset, tmp_path_factory):
     out = tmp_path_factory.mktemp("eval")
     methods = "zero,klt,klt+depth,klt+stereo"
     assert (
-        main(["eval", "tracking", "--dataset", str(ci_dataset), "--methods", methods, "--out", str(out)]) == 0
+        main(
+            [
+                "eval",
+                "tracking",
+                "--dataset",
+                str(ci_dataset),
+                "--methods",
+                methods,
+                "--compare-to",
+                "klt+depth",
+            ]
+            + ["--out", str(out)]
+        )
+        == 0
     )
     return out, json.loads((out / "results.json").read_text())
 
@@ -60,9 +73,27 @@ def test_klt_beats_zero_motion_and_depth_lookup_3d(evaluated):
     assert m["klt+depth"]["mean"]["RMSE_3D"] < 1.0
 
 
+def test_methods_are_paired_with_the_baseline_sequence_by_sequence(ci_dataset, evaluated):
+    """klt's 2D is klt+depth's (the same tracker): every sequence a tie and a zero interval; zero motion
+    loses to it wherever they differ; klt+stereo is paired on 3D too, klt (no 3D) is not."""
+    out, results = evaluated
+    n = len(results["methods"]["klt"]["sequences"])
+    paired = results["comparisons"]["klt+depth"]
+    assert set(paired) == {"zero", "klt", "klt+stereo"}
+    same = paired["klt"]["FA_5px"]
+    assert (same["mean_diff"], same["ci95"], same["ties"], same["sequences"]) == (0.0, [0.0, 0.0], n, n)
+    assert "TFR_0.10m" in paired["klt+stereo"] and "TFR_0.10m" not in paired["klt"]
+    zero = paired["zero"]["TFR_5px"]
+    assert zero["wins"] == 0 and zero["losses"] > 0 and zero["ci95"][1] <= 0
+    assert "### Paired against klt+depth (ci, split test" in (out / "table.md").read_text()
+
+
 def test_unknown_and_untrained_methods_are_refused(ci_dataset, tmp_path, capsys):
     args = ["eval", "tracking", "--dataset", str(ci_dataset), "--out", str(tmp_path), "--methods"]
     assert main([*args, "kalman"]) == 2
     assert "unknown method 'kalman'" in capsys.readouterr().err
     assert main([*args, "transformer"]) == 2
     assert "needs --checkpoint with a trained transformer model" in capsys.readouterr().err
+    assert main([*args, "zero", "--compare-to", "klt"]) == 2  # refused before any sequence runs
+    assert "compare to 'klt': not among the methods run, ['zero']" in capsys.readouterr().err
+    assert not (tmp_path / "results.json").exists()

@@ -8,7 +8,7 @@ from pathlib import Path
 from agents.etramamba import default_checkpoint
 from etsim.cli import eval_replay_cmd, eval_vo_cmd
 from etsim.data.manifest import load_manifest
-from etsim.eval.tables import ablation_table, results_table
+from etsim.eval.tables import ablation_table, comparison_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
 from etsim.files import write_text_atomic
 from etsim.viz.contact_sheet import write_png
@@ -48,6 +48,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="score the learned trackers on what step() returns at each step, as a closed-loop agent "
         "gets it, not on the offline track()",
     )
+    t.add_argument(
+        "--compare-to",
+        action="append",
+        default=[],
+        metavar="METHOD",
+        help="a method of --methods (repeatable) every other method is paired with, sequence by sequence: "
+        "mean difference, 95%% bootstrap interval, wins/ties/losses (results.json 'comparisons', table.md)",
+    )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
     eval_vo_cmd.add_parser(actions)
@@ -74,9 +82,12 @@ def run_tracking(args: argparse.Namespace) -> None:
         checkpoints=checkpoints,
         ablation=args.ablation,
         streaming=args.streaming,
+        compare_to=args.compare_to,
     )
     label = load_manifest(args.dataset)["name"]
     table = results_table(results, label)
+    if args.compare_to:
+        table += "\n" + comparison_table(results, label)
     write_text_atomic(args.out / "table.md", table)
     if args.ablation:
         ablation = ablation_table(results, label)

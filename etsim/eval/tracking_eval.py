@@ -1,9 +1,11 @@
 """Run trackers over a dataset split and score them: predictions on disk, per-sequence and mean metrics.
 
 ``results.json`` schema: ``{"methods": {NAME: {"mean": {...}, "sequences": {SEQ_ID: {...}}}}, "split":
-..., "dataset": ..., "streaming": bool, "models": {NAME: model config + "parameters"}}``; each
-``{...}`` maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give
-3D; ``models`` describes the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
+..., "dataset": ..., "streaming": bool, "comparisons": {BASELINE: {NAME: {METRIC: paired difference}}},
+"models": {NAME: model config + "parameters"}}``; each ``{...}`` maps metric names
+(:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give 3D; ``comparisons`` pairs each
+``--compare-to`` baseline with the other methods (:mod:`etsim.eval.comparison`); ``models`` describes
+the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
 ``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
 ``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
 
@@ -17,7 +19,7 @@ from __future__ import annotations
 import functools
 import itertools
 import json
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -28,6 +30,7 @@ from etsim.data.manifest import load_manifest
 from etsim.data.scene_file import SceneFile
 from etsim.errors import ConfigError, EtsimError
 from etsim.eval.baselines import BASELINES
+from etsim.eval.comparison import compare_methods
 from etsim.eval.learned import LearnedTracker
 from etsim.eval.metrics import mean_over_sequences, metrics_2d, metrics_3d, rows_from_tracks
 from etsim.eval.trackers import PointTracker, Sensor, run_tracker
@@ -233,15 +236,21 @@ def evaluate(
     checkpoints: list[Path] = (),
     ablation: bool = False,
     streaming: bool = False,
+    compare_to: Sequence[str] = (),
 ) -> dict:
     """Run every method on every sequence of ``split``; write predictions and ``results.json``.
 
     ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`);
-    ``streaming`` scores them as :func:`run_method` says.
+    ``streaming`` scores them as :func:`run_method` says. Each method named in ``compare_to`` is a
+    baseline every other method is paired with, sequence by sequence (``results.json``'s
+    ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`).
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
     factories = resolve_methods(methods, list(checkpoints), ablation)
+    unknown = [b for b in compare_to if b not in factories]
+    if unknown:
+        raise ConfigError(f"compare to {unknown[0]!r}: not among the methods run, {list(factories)}")
     entries = [s for s in load_manifest(root)["sequences"] if s["split"] == split]
     if not entries:
         raise EtsimError(f"{root}: no sequences in split {split!r}")
@@ -263,6 +272,7 @@ def evaluate(
             name: {"mean": mean_over_sequences(list(seqs.values())), "sequences": seqs}
             for name, seqs in per_method.items()
         },
+        "comparisons": {b: compare_methods(per_method, b) for b in compare_to},
         "models": {
             name: {**f.args[0].cfg.model_dump(mode="json"), "parameters": count_parameters(f.args[0])}
             for name, f in factories.items()

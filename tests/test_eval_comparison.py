@@ -1,0 +1,62 @@
+"""Paired comparison of trackers: differences, their bootstrap interval and wins against hand computations."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from etsim.errors import EtsimError
+from etsim.eval.comparison import compare_methods, paired_difference
+from etsim.eval.tables import comparison_table
+
+
+def test_differences_and_wins_follow_each_metrics_direction():
+    fa = paired_difference(np.array([0.5, 0.7, 0.9]), np.array([0.4, 0.7, 1.0]), "FA_5px")
+    assert fa["mean_diff"] == pytest.approx(0.0, abs=1e-12)
+    assert (fa["wins"], fa["ties"], fa["losses"], fa["sequences"]) == (1, 1, 1, 3)
+    assert -0.1 - 1e-12 <= fa["ci95"][0] <= 0 <= fa["ci95"][1] <= 0.1 + 1e-12  # a mean of the three
+    rmse = paired_difference(np.array([1.0, 2.0, 5.0]), np.array([2.0, 2.0, 3.0]), "RMSE_2D")
+    assert rmse["mean_diff"] == pytest.approx(1.0 / 3.0)
+    assert (rmse["wins"], rmse["ties"], rmse["losses"]) == (1, 1, 1)  # lower is better: 1 < 2 wins
+
+
+def test_the_interval_is_the_normal_one_for_many_sequences_and_a_point_for_a_constant_difference():
+    rng = np.random.default_rng(5)
+    d = rng.normal(0.3, 1.0, 400)
+    c = paired_difference(d, np.zeros(400), "FA_5px")
+    half = 1.96 * d.std(ddof=1) / math.sqrt(400)  # the normal approximation of the mean's interval
+    assert c["ci95"][0] == pytest.approx(d.mean() - half, abs=0.01)
+    assert c["ci95"][1] == pytest.approx(d.mean() + half, abs=0.01)
+    const = paired_difference(np.full(6, 0.7), np.full(6, 0.5), "TFR_5px")
+    assert const["ci95"] == pytest.approx([0.2, 0.2]) and const["wins"] == 6
+    assert paired_difference(np.full(6, 0.7), np.full(6, 0.5), "TFR_5px", seed=0) == const  # seeded
+
+
+def test_non_finite_pairs_are_left_out_and_one_pair_has_no_interval():
+    c = paired_difference(np.array([0.2, np.nan, 0.4]), np.array([0.1, 0.3, np.inf]), "E3DTrack_RMSE")
+    assert c["sequences"] == 1 and c["mean_diff"] == pytest.approx(0.1) and c["losses"] == 1
+    assert all(math.isnan(v) for v in c["ci95"])
+    with pytest.raises(EtsimError, match="one length"):
+        paired_difference(np.zeros(3), np.zeros(4), "FA_5px")
+
+
+def test_methods_pair_with_the_baseline_on_shared_metrics_and_the_table_shows_them():
+    per = {
+        "klt": {"s/0": {"FA_5px": 0.5, "RMSE_2D": 4.0}, "s/1": {"FA_5px": 0.9, "RMSE_2D": 2.0}},
+        "model": {
+            "s/0": {"FA_5px": 0.7, "RMSE_2D": 3.0, "TFR_0.10m": 0.6},
+            "s/1": {"FA_5px": 0.9, "RMSE_2D": 3.0, "TFR_0.10m": 0.8},
+        },
+    }
+    out = compare_methods(per, "klt")
+    assert set(out) == {"model"} and set(out["model"]) == {"FA_5px", "RMSE_2D"}  # klt has no 3D
+    assert out["model"]["FA_5px"]["mean_diff"] == pytest.approx(0.1)
+    results = {"split": "test", "comparisons": {"klt": out}}
+    table = comparison_table(results, "small")
+    assert "### Paired against klt (small, split test, 2 sequences)" in table
+    lo, hi = out["model"]["FA_5px"]["ci95"]
+    assert f"| model | +0.100 [{lo:+.3f}, {hi:+.3f}] 1/1/0 | - | +0.000 " in table
+    with pytest.raises(EtsimError, match="compare to 'kalman': not among the methods"):
+        compare_methods(per, "kalman")
