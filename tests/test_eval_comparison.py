@@ -13,11 +13,11 @@ from etsim.eval.tables import comparison_table
 
 
 def test_differences_and_wins_follow_each_metrics_direction():
-    fa = paired_difference(np.array([0.5, 0.7, 0.9]), np.array([0.4, 0.7, 1.0]), "FA_5px")
+    fa = paired_difference(np.array([0.5, 0.7, 0.9]), np.array([0.4, 0.7, 1.0]), False)
     assert fa["mean_diff"] == pytest.approx(0.0, abs=1e-12)
     assert (fa["wins"], fa["ties"], fa["losses"], fa["sequences"]) == (1, 1, 1, 3)
     assert -0.1 - 1e-12 <= fa["ci95"][0] <= 0 <= fa["ci95"][1] <= 0.1 + 1e-12  # a mean of the three
-    rmse = paired_difference(np.array([1.0, 2.0, 5.0]), np.array([2.0, 2.0, 3.0]), "RMSE_2D")
+    rmse = paired_difference(np.array([1.0, 2.0, 5.0]), np.array([2.0, 2.0, 3.0]), True)
     assert rmse["mean_diff"] == pytest.approx(1.0 / 3.0)
     assert (rmse["wins"], rmse["ties"], rmse["losses"]) == (1, 1, 1)  # lower is better: 1 < 2 wins
 
@@ -25,21 +25,21 @@ def test_differences_and_wins_follow_each_metrics_direction():
 def test_the_interval_is_the_normal_one_for_many_sequences_and_a_point_for_a_constant_difference():
     rng = np.random.default_rng(5)
     d = rng.normal(0.3, 1.0, 400)
-    c = paired_difference(d, np.zeros(400), "FA_5px")
+    c = paired_difference(d, np.zeros(400), False)
     half = 1.96 * d.std(ddof=1) / math.sqrt(400)  # the normal approximation of the mean's interval
     assert c["ci95"][0] == pytest.approx(d.mean() - half, abs=0.01)
     assert c["ci95"][1] == pytest.approx(d.mean() + half, abs=0.01)
-    const = paired_difference(np.full(6, 0.7), np.full(6, 0.5), "TFR_5px")
+    const = paired_difference(np.full(6, 0.7), np.full(6, 0.5), False)
     assert const["ci95"] == pytest.approx([0.2, 0.2]) and const["wins"] == 6
-    assert paired_difference(np.full(6, 0.7), np.full(6, 0.5), "TFR_5px", seed=0) == const  # seeded
+    assert paired_difference(np.full(6, 0.7), np.full(6, 0.5), False, seed=0) == const  # seeded
 
 
 def test_non_finite_pairs_are_left_out_and_one_pair_has_no_interval():
-    c = paired_difference(np.array([0.2, np.nan, 0.4]), np.array([0.1, 0.3, np.inf]), "E3DTrack_RMSE")
+    c = paired_difference(np.array([0.2, np.nan, 0.4]), np.array([0.1, 0.3, np.inf]), True)
     assert c["sequences"] == 1 and c["mean_diff"] == pytest.approx(0.1) and c["losses"] == 1
     assert all(math.isnan(v) for v in c["ci95"])
     with pytest.raises(EtsimError, match="one length"):
-        paired_difference(np.zeros(3), np.zeros(4), "FA_5px")
+        paired_difference(np.zeros(3), np.zeros(4), False)
 
 
 def test_methods_pair_with_the_baseline_on_shared_metrics_and_the_table_shows_them():

@@ -15,7 +15,14 @@ import agents.etramamba as etramamba_agent
 import etsim
 from agents import ETraMambaAgent, KLTAgent, make_agent, run_episode
 from etsim.cli.main import main
-from etsim.envs.evaluation import TIMING_KEYS, EpisodeLog, evaluate_vo, sem_metrics, vo_table
+from etsim.envs.evaluation import (
+    TIMING_KEYS,
+    EpisodeLog,
+    evaluate_vo,
+    paired_agents,
+    sem_metrics,
+    vo_table,
+)
 from etsim.eval.baselines import bilinear, epipolar_disparity, event_image
 from etsim.eval.learned import LearnedTracker
 from etsim.events.representations import events_from_sbt, merge_sbt_max, sbt_max
@@ -390,6 +397,18 @@ def test_eval_vo_writes_the_schema_and_every_file(evaluated):
         assert (out / agent / "office_000" / "recording.rrd").stat().st_size > 10_000
 
 
+def _results(agents: dict) -> dict:
+    """A results dict for :func:`vo_table`: 3 episodes of 4 s in office, these agents' entries."""
+    return {
+        "env": "etsim/EventVO-v0",
+        "scenes": ["office"],
+        "episodes": 3,
+        "seconds": 4.0,
+        "config": {"width": 346, "height": 260},
+        "agents": agents,
+    }
+
+
 def test_the_standard_error_over_episodes_is_the_sample_sd_over_sqrt_n_and_shows_in_the_table():
     """Drifts 2, 4, 9: mean 5, sample SD sqrt(26 / 2), SE sqrt(13 / 3) = 2.08; a NaN episode is left out."""
     rows = [
@@ -401,20 +420,44 @@ def test_the_standard_error_over_episodes_is_the_sample_sd_over_sqrt_n_and_shows
     assert sem["drift_pct"] == pytest.approx((13 / 3) ** 0.5) and "seed" not in sem
     assert sem["ATE_rmse_m"] == pytest.approx(0.1)  # 0.1 and 0.3: SD sqrt(0.02), n 2
     assert np.isnan(sem_metrics(rows[:1])["drift_pct"])
-    results = {
-        "env": "etsim/EventVO-v0",
-        "scenes": ["office"],
-        "episodes": 3,
-        "seconds": 4.0,
-        "config": {"width": 346, "height": 260},
-        "agents": {
+    results = _results(
+        {
             "many": {"mean": {"drift_pct": 5.0}, "sem": sem},
             "one": {"mean": {"drift_pct": 2.0}, "sem": sem_metrics(rows[:1])},
-        },
-    }
+        }
+    )
     header, _, many, one = vo_table(results).splitlines()[2:]
     column = header.split(" | ").index("drift (%)")
     assert many.split(" | ")[column] == "5 ± 2.1" and one.split(" | ")[column] == "2"
+
+
+def test_agents_pair_with_a_baseline_episode_by_episode_and_the_table_shows_it(tmp_path):
+    """Drifts 3, 5, 9 against the baseline's 4, 5, 6: differences -1, 0, +3, mean 2/3, one episode lower,
+    one equal, one higher; an episode the baseline lacks is left out; an unknown baseline is refused."""
+    row = {"ATE_rmse_m": 0.1, "RPE_trans_m": 0.01, "rot_drift_deg_per_m": 1.0}
+    rows = {
+        "klt": [{**row, "episode": f"office_00{i}", "drift_pct": d} for i, d in enumerate((4.0, 5.0, 6.0))],
+        "etramamba": [
+            {**row, "episode": f"office_00{i}", "drift_pct": d} for i, d in enumerate((3.0, 5.0, 9.0, 1.0))
+        ],
+    }
+    paired = paired_agents(rows, "klt")
+    drift = paired["etramamba"]["drift_pct"]
+    assert drift["mean_diff"] == pytest.approx(2 / 3) and drift["sequences"] == 3
+    assert (drift["wins"], drift["ties"], drift["losses"]) == (1, 1, 1)
+    assert drift["ci95"][0] <= 2 / 3 <= drift["ci95"][1] and -1 <= drift["ci95"][0] and drift["ci95"][1] <= 3
+    assert paired["etramamba"]["ATE_rmse_m"]["ties"] == 3 and set(paired) == {"etramamba"}
+    with pytest.raises(etsim.errors.EtsimError, match="compare to 'oracle': not among the agents"):
+        paired_agents(rows, "oracle")
+    results = _results({n: {"mean": {"drift_pct": 5.0}, "sem": {"drift_pct": 1.0}} for n in rows})
+    results["paired"] = {"klt": paired}
+    table = vo_table(results)
+    assert "### Paired against klt (3 episodes, the same scenes and seeds)" in table
+    lo, hi = drift["ci95"]
+    assert f"| +0.667 [{lo:+.3g}, {hi:+.3g}] 1/1/1 |" in table
+    with pytest.raises(etsim.errors.EtsimError, match="compare to 'oracle': not among the agents run"):
+        evaluate_vo({"klt": KLTAgent}, ["office"], tmp_path, compare_to=["oracle"])
+    assert not any(tmp_path.iterdir())  # refused before any episode
 
 
 def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):

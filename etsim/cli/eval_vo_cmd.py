@@ -51,6 +51,14 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
     )
     v.add_argument("--no-recording", action="store_true", help="skip the rerun recordings")
     v.add_argument(
+        "--compare-to",
+        action="append",
+        default=[],
+        metavar="AGENT",
+        help="an agent of --agents (repeatable) every other agent is paired with, episode by episode: "
+        "mean difference, 95%% bootstrap interval, lower/equal/higher (results.json 'paired', table.md)",
+    )
+    v.add_argument(
         "--threads",
         type=int,
         help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
@@ -110,6 +118,7 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
         seed=args.seed,
         image_rate_hz=args.image_rate,
         on_episode=on_episode,
+        compare_to=args.compare_to,
     )
     write_png(args.out / "trajectories.png", trajectory_plot(list(panels.items())))
     print((args.out / "table.md").read_text(), end="")

@@ -3,8 +3,9 @@
 :func:`run_logged_episode` plays one episode and keeps what a recording or a table needs
 (:class:`EpisodeLog`); :func:`evaluate_vo` runs every agent on every scene's episodes and writes::
 
-    OUT/results.json                  {"agents": {NAME: {"mean", "sem", "episodes"}}, ...} (agent_summary)
-    OUT/table.md                      one row per agent (vo_table)
+    OUT/results.json                  {"agents": {NAME: {"mean", "sem", "episodes"}}, "paired", ...}
+                                      (agent_summary; paired_agents for each compare_to baseline)
+    OUT/table.md                      one row per agent, a paired block per baseline (vo_table)
     OUT/<agent>/<scene>_<i>/gt.tum    true camera poses (TUM), est.tum the estimate, episode.npz the log
 
 Every file is written atomically. Episode ``i`` of every scene runs with seed ``seed + i`` for every
@@ -19,7 +20,7 @@ from __future__ import annotations
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import MISSING, dataclass, fields
 from pathlib import Path
 from typing import Any, Protocol
@@ -32,6 +33,7 @@ import etsim
 from etsim.envs.config import load_env_config
 from etsim.envs.event_vo import EventVOEnv
 from etsim.errors import EtsimError
+from etsim.eval.comparison import paired_block, paired_difference
 from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
 from etsim.vo.metrics import trajectory_metrics
@@ -51,6 +53,8 @@ TABLE_COLUMNS = (
     ("feature_error_px", "feature err. (px)"),
     ("wall_s_per_sim_s", "wall s / sim s"),
 )
+#: The metrics :func:`paired_agents` pairs against a baseline agent (each lower-is-better).
+PAIRED_METRICS = ("ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m")
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
 TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
 
@@ -302,6 +306,32 @@ def sem_metrics(rows: list[dict[str, Any]]) -> dict[str, float]:
     return out
 
 
+def paired_agents(rows: dict[str, list[dict[str, Any]]], baseline: str) -> dict[str, dict[str, dict]]:
+    """Every other agent against ``baseline``, episode by episode (the same scene and seed).
+
+    ``{agent: {metric: paired_difference}}`` for :data:`PAIRED_METRICS` (all lower-is-better): the
+    closed loop scatters widely from episode to episode, and an episode's scene and seed are shared by
+    the agents, so their difference per episode is what tells two agents apart.
+    """
+    if baseline not in rows:
+        raise EtsimError(f"compare to {baseline!r}: not among the agents {list(rows)}")
+    base = {r["episode"]: r for r in rows[baseline]}
+    out = {}
+    for name, agent_rows in rows.items():
+        if name == baseline:
+            continue
+        mine = {r["episode"]: r for r in agent_rows if r["episode"] in base}
+        out[name] = {
+            m: paired_difference(
+                np.array([float(r[m]) for r in mine.values()]),
+                np.array([float(base[e][m]) for e in mine]),
+                lower_is_better=True,
+            )
+            for m in PAIRED_METRICS
+        }
+    return out
+
+
 def agent_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     """One agent's entry of ``results.json``: ``{"mean", "sem", "episodes"}`` over its episode rows."""
     return {"mean": mean_metrics(rows), "sem": sem_metrics(rows), "episodes": rows}
@@ -319,18 +349,24 @@ def evaluate_vo(
     seed: int = 0,
     image_rate_hz: float = IMAGE_RATE_HZ,
     on_episode: Callable[[EpisodeLog, Path], None] | None = None,
+    compare_to: Sequence[str] = (),
 ) -> dict[str, Any]:
     """Run every agent on ``episodes`` episodes of ``seconds`` per scene; write the files of the module doc.
 
     ``config`` is an env config (dict, YAML path or None for the default) whose ``episode_seconds``
     ``seconds`` replaces. ``on_episode(log, folder)`` runs after each episode's files are written (the
-    CLI writes its recording there). Returns the results dict written to ``results.json``.
+    CLI writes its recording there). Each agent named in ``compare_to`` is a baseline every other agent
+    is paired with, episode by episode (``results.json``'s ``paired``: :func:`paired_agents`). Returns
+    the results dict written to ``results.json``.
     """
     if not agents or not scenes or episodes < 1 or not seconds > 0:
         raise EtsimError(
             f"evaluate_vo: need agents, scenes, episodes >= 1 and seconds > 0, got {list(agents)}, "
             f"{scenes}, {episodes}, {seconds}"
         )
+    unknown = [b for b in compare_to if b not in agents]
+    if unknown:
+        raise EtsimError(f"compare to {unknown[0]!r}: not among the agents run, {list(agents)}")
     cfg = load_env_config(config).model_copy(update={"episode_seconds": float(seconds)})
     cfg = load_env_config(cfg.model_dump(mode="json"))  # validated again with the new length
     out = Path(out)
@@ -367,6 +403,7 @@ def evaluate_vo(
                 env.close()
     results = {
         "agents": {name: agent_summary(r) for name, r in rows.items()},
+        "paired": {b: paired_agents(rows, b) for b in compare_to},
         "env": env_id,
         "scenes": list(scenes),
         "episodes": episodes,
@@ -404,4 +441,13 @@ def vo_table(results: dict[str, Any]) -> str:
         if math.isfinite(sem := r["sem"]["drift_pct"]):
             cells[drift] += f" ± {sem:.2g}"
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
+    for baseline, agents in results.get("paired", {}).items():
+        n = max((c["sequences"] for a in agents.values() for c in a.values()), default=0)
+        title = f"### Paired against {baseline} ({n} episodes, the same scenes and seeds)"
+        note = (
+            "Agent minus baseline, averaged over the episodes; in brackets its 95 % bootstrap interval; "
+            "then the episodes where the agent is lower / equal / higher."
+        )
+        columns = [(k, h) for k, h in TABLE_COLUMNS if k in PAIRED_METRICS]
+        lines += ["", *paired_block(title, note, agents, columns, "+.3g")]
     return "\n".join(lines) + "\n"

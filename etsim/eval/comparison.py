@@ -1,15 +1,16 @@
-"""Paired comparison of trackers over the sequences both scored: mean difference, interval, wins.
+"""Paired comparison of two methods over shared sequences or episodes: mean difference, interval, wins.
 
 A split's mean hides how much of a difference between two trackers is the draw of sequences: on small's
-test split (13 sequences) one scene moves FA_5px by 0.04. Differencing per sequence pairs away what the
-sequences share; resampling the differences (scipy's bootstrap, percentile interval) says how far the
-mean difference could move with other sequences of the same kind; wins / ties / losses count them.
+test split (13 sequences) one scene moves FA_5px by 0.04. Differencing per sequence (per closed-loop
+episode: :func:`etsim.envs.evaluation.paired_agents`) pairs away what they share; resampling the
+differences (scipy's bootstrap, percentile interval) says how far the mean difference could move with
+other sequences of the same kind; wins / ties / losses count them.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from scipy.stats import bootstrap
@@ -22,21 +23,21 @@ LOWER_IS_BETTER = frozenset({"RMSE_2D", "E3DTrack_RMSE", "RMSE_3D"})
 RESAMPLES, CONFIDENCE = 10_000, 0.95
 
 
-def paired_difference(values: np.ndarray, baseline: np.ndarray, metric: str, seed: int = 0) -> dict:
-    """``values - baseline`` over the pairs where both are finite, for ``metric``.
+def paired_difference(values: np.ndarray, baseline: np.ndarray, lower_is_better: bool, seed: int = 0) -> dict:
+    """``values - baseline`` over the pairs (sequences, episodes) where both are finite.
 
     Returns ``mean_diff`` (method minus baseline), ``ci95`` ``[lo, hi]`` (NaN with fewer than 2
-    pairs), ``wins``, ``ties`` and ``losses`` (sequences where the method is better, equal, worse, by the
-    metric's direction) and ``sequences`` (pairs used).
+    pairs), ``wins``, ``ties`` and ``losses`` (pairs where the method is better, equal, worse: lower or
+    higher, as ``lower_is_better`` says) and ``sequences`` (pairs used).
     """
+    if not isinstance(lower_is_better, bool):
+        raise EtsimError(f"paired_difference: lower_is_better must be a bool, got {lower_is_better!r}")
     a, b = np.asarray(values, np.float64), np.asarray(baseline, np.float64)
     if a.shape != b.shape or a.ndim != 1:
-        raise EtsimError(
-            f"paired_difference({metric}): need two 1-D arrays of one length, got {a.shape}, {b.shape}"
-        )
+        raise EtsimError(f"paired_difference: need two 1-D arrays of one length, got {a.shape}, {b.shape}")
     both = np.isfinite(a) & np.isfinite(b)
     d = a[both] - b[both]
-    better = -d if metric in LOWER_IS_BETTER else d
+    better = -d if lower_is_better else d
     out = {
         "mean_diff": float(d.mean()) if d.size else math.nan,
         "ci95": [math.nan, math.nan],
@@ -77,8 +78,38 @@ def compare_methods(
         metrics = [m for m in next(iter(seqs.values()), {}) if ids and m in base[ids[0]]]
         out[name] = {
             m: paired_difference(
-                np.array([seqs[s][m] for s in ids]), np.array([base[s][m] for s in ids]), m, seed
+                np.array([seqs[s][m] for s in ids]),
+                np.array([base[s][m] for s in ids]),
+                m in LOWER_IS_BETTER,
+                seed,
             )
             for m in metrics
         }
     return out
+
+
+def paired_cell(c: dict | None, fmt: str = "+.3f") -> str:
+    """A table cell ``+0.025 [-0.074, +0.121] 12/5/18``: mean difference, 95 % interval, wins/ties/losses."""
+    if c is None or math.isnan(c["mean_diff"]):
+        return "-"
+    lo, hi = c["ci95"]
+    ci = "" if math.isnan(lo) else f" [{lo:{fmt}}, {hi:{fmt}}]"
+    return f"{c['mean_diff']:{fmt}}{ci} {c['wins']}/{c['ties']}/{c['losses']}"
+
+
+def paired_block(
+    title: str,
+    note: str,
+    paired: Mapping[str, Mapping[str, dict]],
+    columns: Sequence[tuple[str, str]],
+    fmt: str = "+.3f",
+) -> list[str]:
+    """Markdown lines of one baseline's table: ``title``, ``note`` (how to read it), a row per method.
+
+    ``paired`` is ``{method: {metric: paired_difference}}``, ``columns`` ``(metric, header)`` pairs.
+    """
+    lines = [title, "", note, "", "| method | " + " | ".join(h for _, h in columns) + " |"]
+    lines.append("|---" * (len(columns) + 1) + "|")
+    for name, metrics in paired.items():
+        lines.append(f"| {name} | " + " | ".join(paired_cell(metrics.get(k), fmt) for k, _ in columns) + " |")
+    return lines

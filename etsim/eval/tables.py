@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import math
 
+from etsim.eval.comparison import paired_block
+
 COLUMNS_2D = ("FA_2px", "FA_3px", "FA_5px", "TFR_2px", "TFR_3px", "TFR_5px", "RMSE_2D")
 COLUMNS_3D = (
     "FA_0.10m",
@@ -64,32 +66,17 @@ def results_table(results: dict, dataset_label: str) -> str:
 COMPARED = ("FA_5px", "TFR_5px", "RMSE_2D", "TFR_0.10m", "E3DTrack_RMSE")
 
 
-def _paired_cell(c: dict | None) -> str:
-    """``+0.025 [-0.074, +0.121] 12/5/18``: mean difference, its 95 % interval, wins/ties/losses."""
-    if c is None or math.isnan(c["mean_diff"]):
-        return "-"
-    lo, hi = c["ci95"]
-    ci = "" if math.isnan(lo) else f" [{lo:+.3f}, {hi:+.3f}]"
-    return f"{c['mean_diff']:+.3f}{ci} {c['wins']}/{c['ties']}/{c['losses']}"
-
-
 def comparison_table(results: dict, dataset_label: str) -> str:
     """Markdown: per ``--compare-to`` baseline, every other method's paired differences (``comparisons``)."""
     lines = []
     for baseline, methods in results.get("comparisons", {}).items():
         n = max((c["sequences"] for m in methods.values() for c in m.values()), default=0)
-        lines += [
-            f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences)",
-            "",
+        title = f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences)"
+        note = (
             "Method minus baseline, averaged over the sequences; in brackets its 95 % bootstrap interval; "
-            "then the sequences where the method is better / equal / worse (lower is better for the RMSEs).",
-            "",
-            "| method | " + " | ".join(COMPARED) + " |",
-            "|---" * (len(COMPARED) + 1) + "|",
-        ]
-        for name, metrics in methods.items():
-            lines.append(f"| {name} | " + " | ".join(_paired_cell(metrics.get(c)) for c in COMPARED) + " |")
-        lines.append("")
+            "then the sequences where the method is better / equal / worse (lower is better for the RMSEs)."
+        )
+        lines += [*paired_block(title, note, methods, [(c, c) for c in COMPARED]), ""]
     return "\n".join(lines)
 
 
