@@ -15,7 +15,7 @@ from etsim.eval.tables import comparison_table
 def test_differences_and_wins_follow_each_metrics_direction():
     fa = paired_difference(np.array([0.5, 0.7, 0.9]), np.array([0.4, 0.7, 1.0]), False)
     assert fa["mean_diff"] == pytest.approx(0.0, abs=1e-12)
-    assert (fa["wins"], fa["ties"], fa["losses"], fa["sequences"]) == (1, 1, 1, 3)
+    assert (fa["wins"], fa["ties"], fa["losses"], fa["pairs"]) == (1, 1, 1, 3)
     assert -0.1 - 1e-12 <= fa["ci95"][0] <= 0 <= fa["ci95"][1] <= 0.1 + 1e-12  # a mean of the three
     rmse = paired_difference(np.array([1.0, 2.0, 5.0]), np.array([2.0, 2.0, 3.0]), True)
     assert rmse["mean_diff"] == pytest.approx(1.0 / 3.0)
@@ -36,7 +36,7 @@ def test_the_interval_is_the_normal_one_for_many_sequences_and_a_point_for_a_con
 
 def test_non_finite_pairs_are_left_out_and_one_pair_has_no_interval():
     c = paired_difference(np.array([0.2, np.nan, 0.4]), np.array([0.1, 0.3, np.inf]), True)
-    assert c["sequences"] == 1 and c["mean_diff"] == pytest.approx(0.1) and c["losses"] == 1
+    assert c["pairs"] == 1 and c["mean_diff"] == pytest.approx(0.1) and c["losses"] == 1
     assert all(math.isnan(v) for v in c["ci95"])
     with pytest.raises(EtsimError, match="one length"):
         paired_difference(np.zeros(3), np.zeros(4), False)

@@ -81,7 +81,7 @@ def test_methods_are_paired_with_the_baseline_sequence_by_sequence(ci_dataset, e
     paired = results["comparisons"]["klt+depth"]
     assert set(paired) == {"zero", "klt", "klt+stereo"}
     same = paired["klt"]["FA_5px"]
-    assert (same["mean_diff"], same["ci95"], same["ties"], same["sequences"]) == (0.0, [0.0, 0.0], n, n)
+    assert (same["mean_diff"], same["ci95"], same["ties"], same["pairs"]) == (0.0, [0.0, 0.0], n, n)
     assert "TFR_0.10m" in paired["klt+stereo"] and "TFR_0.10m" not in paired["klt"]
     zero = paired["zero"]["TFR_5px"]
     assert zero["wins"] == 0 and zero["losses"] > 0 and zero["ci95"][1] <= 0

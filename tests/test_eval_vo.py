@@ -443,7 +443,7 @@ def test_agents_pair_with_a_baseline_episode_by_episode_and_the_table_shows_it(t
     }
     paired = paired_agents(rows, "klt")
     drift = paired["etramamba"]["drift_pct"]
-    assert drift["mean_diff"] == pytest.approx(2 / 3) and drift["sequences"] == 3
+    assert drift["mean_diff"] == pytest.approx(2 / 3) and drift["pairs"] == 3
     assert (drift["wins"], drift["ties"], drift["losses"]) == (1, 1, 1)
     assert drift["ci95"][0] <= 2 / 3 <= drift["ci95"][1] and -1 <= drift["ci95"][0] and drift["ci95"][1] <= 3
     assert paired["etramamba"]["ATE_rmse_m"]["ties"] == 3 and set(paired) == {"etramamba"}

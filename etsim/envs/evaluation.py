@@ -442,12 +442,12 @@ def vo_table(results: dict[str, Any]) -> str:
             cells[drift] += f" ± {sem:.2g}"
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     for baseline, agents in results.get("paired", {}).items():
-        n = max((c["sequences"] for a in agents.values() for c in a.values()), default=0)
+        n = max((c["pairs"] for a in agents.values() for c in a.values()), default=0)
         title = f"### Paired against {baseline} ({n} episodes, the same scenes and seeds)"
         note = (
             "Agent minus baseline, averaged over the episodes; in brackets its 95 % bootstrap interval; "
             "then the episodes where the agent is lower / equal / higher."
         )
         columns = [(k, h) for k, h in TABLE_COLUMNS if k in PAIRED_METRICS]
-        lines += ["", *paired_block(title, note, agents, columns, "+.3g")]
+        lines += ["", *paired_block(title, note, agents, columns, "+.3g", row_head="agent")]
     return "\n".join(lines) + "\n"

@@ -28,7 +28,7 @@ def paired_difference(values: np.ndarray, baseline: np.ndarray, lower_is_better:
 
     Returns ``mean_diff`` (method minus baseline), ``ci95`` ``[lo, hi]`` (NaN with fewer than 2
     pairs), ``wins``, ``ties`` and ``losses`` (pairs where the method is better, equal, worse: lower or
-    higher, as ``lower_is_better`` says) and ``sequences`` (pairs used).
+    higher, as ``lower_is_better`` says) and ``pairs`` (how many were used).
     """
     if not isinstance(lower_is_better, bool):
         raise EtsimError(f"paired_difference: lower_is_better must be a bool, got {lower_is_better!r}")
@@ -44,7 +44,7 @@ def paired_difference(values: np.ndarray, baseline: np.ndarray, lower_is_better:
         "wins": int((better > 0).sum()),
         "ties": int((better == 0).sum()),
         "losses": int((better < 0).sum()),
-        "sequences": int(d.size),
+        "pairs": int(d.size),
     }
     if d.size >= 2:
         ci = bootstrap(
@@ -88,7 +88,7 @@ def compare_methods(
     return out
 
 
-def paired_cell(c: dict | None, fmt: str = "+.3f") -> str:
+def _paired_cell(c: dict | None, fmt: str) -> str:
     """A table cell ``+0.025 [-0.074, +0.121] 12/5/18``: mean difference, 95 % interval, wins/ties/losses."""
     if c is None or math.isnan(c["mean_diff"]):
         return "-"
@@ -103,13 +103,17 @@ def paired_block(
     paired: Mapping[str, Mapping[str, dict]],
     columns: Sequence[tuple[str, str]],
     fmt: str = "+.3f",
+    row_head: str = "method",
 ) -> list[str]:
     """Markdown lines of one baseline's table: ``title``, ``note`` (how to read it), a row per method.
 
-    ``paired`` is ``{method: {metric: paired_difference}}``, ``columns`` ``(metric, header)`` pairs.
+    ``paired`` is ``{method: {metric: paired_difference}}``, ``columns`` ``(metric, header)`` pairs;
+    ``row_head`` heads the first column.
     """
-    lines = [title, "", note, "", "| method | " + " | ".join(h for _, h in columns) + " |"]
+    lines = [title, "", note, "", f"| {row_head} | " + " | ".join(h for _, h in columns) + " |"]
     lines.append("|---" * (len(columns) + 1) + "|")
     for name, metrics in paired.items():
-        lines.append(f"| {name} | " + " | ".join(paired_cell(metrics.get(k), fmt) for k, _ in columns) + " |")
+        lines.append(
+            f"| {name} | " + " | ".join(_paired_cell(metrics.get(k), fmt) for k, _ in columns) + " |"
+        )
     return lines

@@ -70,7 +70,7 @@ def comparison_table(results: dict, dataset_label: str) -> str:
     """Markdown: per ``--compare-to`` baseline, every other method's paired differences (``comparisons``)."""
     lines = []
     for baseline, methods in results.get("comparisons", {}).items():
-        n = max((c["sequences"] for m in methods.values() for c in m.values()), default=0)
+        n = max((c["pairs"] for m in methods.values() for c in m.values()), default=0)
         title = f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences)"
         note = (
             "Method minus baseline, averaged over the sequences; in brackets its 95 % bootstrap interval; "
