@@ -1,8 +1,8 @@
 # A larger held-out test set for the small models: 10 scenes of `small`'s generator and settings, all
 # test, from a seed no dataset uses (small 1, medium and evd 2, ci 0: a scene's seed is (seed, index), so
 # seed 2's first scenes would be medium's training scenes). small's own test split has 3 scenes with test
-# sequences (13 sequences), too few to rank two trackers: one scene of fast motion over a repeating floor
-# texture moves FA_5px by 0.04 (README, tracking section). Keys: etsim/data/config.py.
+# sequences (13 sequences), too few to rank two trackers: two sequences of fast motion over a repeating
+# floor texture move the mean FA_5px by 0.06 (README, tracking section). Keys: etsim/data/config.py.
 name: small_test
 seed: 7
 train_scenes: 0

@@ -1,7 +1,7 @@
 """Paired comparison of two methods over shared sequences or episodes: mean difference, interval, wins.
 
 A split's mean hides how much of a difference between two trackers is the draw of sequences: on small's
-test split (13 sequences) one scene moves FA_5px by 0.04. Differencing per sequence (per closed-loop
+test split (13 sequences) two sequences move FA_5px by 0.06. Differencing per sequence (per closed-loop
 episode: :func:`etsim.envs.evaluation.paired_agents`) pairs away what they share; resampling the
 differences (scipy's bootstrap, percentile interval) says how far the mean difference could move with
 other sequences of the same kind; wins / ties / losses count them.
