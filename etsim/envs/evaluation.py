@@ -33,7 +33,7 @@ import etsim
 from etsim.envs.config import load_env_config
 from etsim.envs.event_vo import EventVOEnv
 from etsim.errors import EtsimError
-from etsim.eval.comparison import paired_block, paired_difference
+from etsim.eval.comparison import compare_methods, most_pairs, paired_block
 from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
 from etsim.vo.metrics import trajectory_metrics
@@ -53,7 +53,8 @@ TABLE_COLUMNS = (
     ("feature_error_px", "feature err. (px)"),
     ("wall_s_per_sim_s", "wall s / sim s"),
 )
-#: The metrics :func:`paired_agents` pairs against a baseline agent (each lower-is-better).
+#: The metrics :func:`paired_agents` pairs against a baseline agent (each lower-is-better: in
+#: :data:`etsim.eval.comparison.LOWER_IS_BETTER`).
 PAIRED_METRICS = ("ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m")
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
 TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
@@ -315,21 +316,11 @@ def paired_agents(rows: dict[str, list[dict[str, Any]]], baseline: str) -> dict[
     """
     if baseline not in rows:
         raise EtsimError(f"compare to {baseline!r}: not among the agents {list(rows)}")
-    base = {r["episode"]: r for r in rows[baseline]}
-    out = {}
-    for name, agent_rows in rows.items():
-        if name == baseline:
-            continue
-        mine = {r["episode"]: r for r in agent_rows if r["episode"] in base}
-        out[name] = {
-            m: paired_difference(
-                np.array([float(r[m]) for r in mine.values()]),
-                np.array([float(base[e][m]) for e in mine]),
-                lower_is_better=True,
-            )
-            for m in PAIRED_METRICS
-        }
-    return out
+    per_episode = {
+        name: {r["episode"]: {m: float(r[m]) for m in PAIRED_METRICS} for r in agent_rows}
+        for name, agent_rows in rows.items()
+    }
+    return compare_methods(per_episode, baseline)
 
 
 def agent_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
@@ -442,8 +433,7 @@ def vo_table(results: dict[str, Any]) -> str:
             cells[drift] += f" ± {sem:.2g}"
         lines.append(f"| {name} | " + " | ".join(cells) + " |")
     for baseline, agents in results.get("paired", {}).items():
-        n = max((c["pairs"] for a in agents.values() for c in a.values()), default=0)
-        title = f"### Paired against {baseline} ({n} episodes, the same scenes and seeds)"
+        title = f"### Paired against {baseline} ({most_pairs(agents)} episodes, the same scenes and seeds)"
         note = (
             "Agent minus baseline, averaged over the episodes; in brackets its 95 % bootstrap interval; "
             "then the episodes where the agent is lower / equal / higher."

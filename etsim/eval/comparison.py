@@ -17,8 +17,11 @@ from scipy.stats import bootstrap
 
 from etsim.errors import EtsimError
 
-#: Metrics where a lower value is better (errors); for every other metric (FA, TFR) higher is better.
-LOWER_IS_BETTER = frozenset({"RMSE_2D", "E3DTrack_RMSE", "RMSE_3D"})
+#: Metrics where a lower value is better: the trackers' errors and the closed loop's drift metrics
+#: (:data:`etsim.envs.evaluation.PAIRED_METRICS`); for every other metric (FA, TFR) higher is better.
+LOWER_IS_BETTER = frozenset(
+    {"RMSE_2D", "E3DTrack_RMSE", "RMSE_3D", "ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m"}
+)
 #: Resamples of the bootstrap and its confidence level.
 RESAMPLES, CONFIDENCE = 10_000, 0.95
 
@@ -86,6 +89,11 @@ def compare_methods(
             for m in metrics
         }
     return out
+
+
+def most_pairs(paired: Mapping[str, Mapping[str, dict]]) -> int:
+    """The most pairs any method's metric was compared on (a table title's count)."""
+    return max((c["pairs"] for metrics in paired.values() for c in metrics.values()), default=0)
 
 
 def _paired_cell(c: dict | None, fmt: str) -> str:

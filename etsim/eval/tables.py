@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import math
 
-from etsim.eval.comparison import paired_block
+from etsim.eval.comparison import most_pairs, paired_block
 
 COLUMNS_2D = ("FA_2px", "FA_3px", "FA_5px", "TFR_2px", "TFR_3px", "TFR_5px", "RMSE_2D")
 COLUMNS_3D = (
@@ -70,7 +70,7 @@ def comparison_table(results: dict, dataset_label: str) -> str:
     """Markdown: per ``--compare-to`` baseline, every other method's paired differences (``comparisons``)."""
     lines = []
     for baseline, methods in results.get("comparisons", {}).items():
-        n = max((c["pairs"] for m in methods.values() for c in m.values()), default=0)
+        n = most_pairs(methods)
         title = f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences)"
         note = (
             "Method minus baseline, averaged over the sequences; in brackets its 95 % bootstrap interval; "
