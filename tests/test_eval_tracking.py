@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import math
 
 import numpy as np
 import pytest
@@ -74,18 +75,22 @@ def test_klt_beats_zero_motion_and_depth_lookup_3d(evaluated):
 
 
 def test_methods_are_paired_with_the_baseline_sequence_by_sequence(ci_dataset, evaluated):
-    """klt's 2D is klt+depth's (the same tracker): every sequence a tie and a zero interval; zero motion
-    loses to it wherever they differ; klt+stereo is paired on 3D too, klt (no 3D) is not."""
+    """klt's 2D is klt+depth's (the same tracker): every sequence a tie; zero motion loses to it wherever
+    they differ; klt+stereo is paired on 3D too, klt (no 3D) is not. The ci split's sequences are of one
+    scene, and the bootstrap draws scenes: one gives no interval."""
     out, results = evaluated
     n = len(results["methods"]["klt"]["sequences"])
     paired = results["comparisons"]["klt+depth"]
     assert set(paired) == {"zero", "klt", "klt+stereo"}
     same = paired["klt"]["FA_5px"]
-    assert (same["mean_diff"], same["ci95"], same["ties"], same["pairs"]) == (0.0, [0.0, 0.0], n, n)
+    assert (same["mean_diff"], same["ties"], same["pairs"], same["groups"]) == (0.0, n, n, 1)
+    assert {s.split("/")[0] for s in results["methods"]["klt"]["sequences"]} == {"ci_0001"}
     assert "TFR_0.10m" in paired["klt+stereo"] and "TFR_0.10m" not in paired["klt"]
     zero = paired["zero"]["TFR_5px"]
-    assert zero["wins"] == 0 and zero["losses"] > 0 and zero["ci95"][1] <= 0
-    assert "### Paired against klt+depth (ci, split test" in (out / "table.md").read_text()
+    assert zero["wins"] == 0 and zero["losses"] > 0 and zero["mean_diff"] < 0
+    assert all(math.isnan(v) for v in zero["ci95"])
+    table = (out / "table.md").read_text()
+    assert f"### Paired against klt+depth (ci, split test, {n} sequences in 1 scenes)" in table
 
 
 def test_unknown_and_untrained_methods_are_refused(ci_dataset, tmp_path, capsys):

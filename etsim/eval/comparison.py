@@ -4,13 +4,16 @@ A split's mean hides how much of a difference between two trackers is the draw o
 test split (13 sequences) two sequences move FA_5px by 0.06. Differencing per sequence (per closed-loop
 episode: :func:`etsim.envs.evaluation.paired_agents`) pairs away what they share; resampling the
 differences (scipy's bootstrap, percentile interval) says how far the mean difference could move with
-other sequences of the same kind; wins / ties / losses count them.
+other sequences of the same kind; wins / ties / losses count them. Sequences of one scene share its
+textures, layout and motion, so they are not independent draws: with ``groups`` the bootstrap resamples
+whole groups (a tracking split's scenes) with their pairs, which widens the interval to what other
+scenes could give.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import numpy as np
 from scipy.stats import bootstrap
@@ -26,21 +29,34 @@ LOWER_IS_BETTER = frozenset(
 RESAMPLES, CONFIDENCE = 10_000, 0.95
 
 
-def paired_difference(values: np.ndarray, baseline: np.ndarray, lower_is_better: bool, seed: int = 0) -> dict:
+def paired_difference(
+    values: np.ndarray,
+    baseline: np.ndarray,
+    lower_is_better: bool,
+    seed: int = 0,
+    groups: Sequence[str] | None = None,
+) -> dict:
     """``values - baseline`` over the pairs (sequences, episodes) where both are finite.
 
     Returns ``mean_diff`` (method minus baseline), ``ci95`` ``[lo, hi]`` (NaN with fewer than 2
-    pairs), ``wins``, ``ties`` and ``losses`` (pairs where the method is better, equal, worse: lower or
-    higher, as ``lower_is_better`` says) and ``pairs`` (how many were used).
+    groups), ``wins``, ``ties`` and ``losses`` (pairs where the method is better, equal, worse: lower or
+    higher, as ``lower_is_better`` says), ``pairs`` (how many were used) and ``groups`` (how many
+    groups they fall in). ``groups`` labels each pair's group (a sequence's scene); the bootstrap
+    resamples groups, each with all its pairs, and takes the mean over the pairs drawn. Without it
+    each pair is a group of its own.
     """
     if not isinstance(lower_is_better, bool):
         raise EtsimError(f"paired_difference: lower_is_better must be a bool, got {lower_is_better!r}")
     a, b = np.asarray(values, np.float64), np.asarray(baseline, np.float64)
     if a.shape != b.shape or a.ndim != 1:
         raise EtsimError(f"paired_difference: need two 1-D arrays of one length, got {a.shape}, {b.shape}")
+    labels = np.arange(a.size) if groups is None else np.asarray(groups)
+    if labels.shape != a.shape:
+        raise EtsimError(f"paired_difference: need a group for each of the {a.size} pairs, got {labels.size}")
     both = np.isfinite(a) & np.isfinite(b)
     d = a[both] - b[both]
     better = -d if lower_is_better else d
+    _, group = np.unique(labels[both], return_inverse=True)
     out = {
         "mean_diff": float(d.mean()) if d.size else math.nan,
         "ci95": [math.nan, math.nan],
@@ -48,27 +64,43 @@ def paired_difference(values: np.ndarray, baseline: np.ndarray, lower_is_better:
         "ties": int((better == 0).sum()),
         "losses": int((better < 0).sum()),
         "pairs": int(d.size),
+        "groups": int(group.max(initial=-1) + 1),
     }
-    if d.size >= 2:
-        ci = bootstrap(
-            (d,),
-            np.mean,
-            n_resamples=RESAMPLES,
-            confidence_level=CONFIDENCE,
-            method="percentile",
-            rng=np.random.default_rng(seed),
-        ).confidence_interval
-        out["ci95"] = [float(ci.low), float(ci.high)]
+    if out["groups"] >= 2:
+        out["ci95"] = _interval(d, group, seed)
     return out
 
 
+def _interval(d: np.ndarray, group: np.ndarray, seed: int) -> list[float]:
+    """The percentile bootstrap interval of ``d``'s mean, resampling the groups ``group`` numbers."""
+    rng = np.random.default_rng(seed)
+    common = {"n_resamples": RESAMPLES, "confidence_level": CONFIDENCE, "method": "percentile", "rng": rng}
+    if group.max() + 1 == d.size:  # each pair a group: the plain bootstrap of the mean
+        ci = bootstrap((d,), np.mean, **common).confidence_interval
+    else:  # a group is drawn with its pairs: the mean over pairs is their sum over their count
+        sums, counts = np.bincount(group, weights=d), np.bincount(group).astype(np.float64)
+        ci = bootstrap(
+            (sums, counts),
+            lambda s, c, axis: s.sum(axis=axis) / c.sum(axis=axis),
+            paired=True,
+            vectorized=True,
+            **common,
+        ).confidence_interval
+    return [float(ci.low), float(ci.high)]
+
+
 def compare_methods(
-    per_method: Mapping[str, Mapping[str, Mapping[str, float]]], baseline: str, seed: int = 0
+    per_method: Mapping[str, Mapping[str, Mapping[str, float]]],
+    baseline: str,
+    seed: int = 0,
+    group_of: Callable[[str], str] | None = None,
 ) -> dict[str, dict[str, dict]]:
     """Every other method against ``baseline``: ``{method: {metric: paired_difference}}``.
 
     ``per_method`` is ``{method: {sequence id: {metric: value}}}`` (``results.json``'s ``sequences``);
-    each method is paired with the baseline on the sequences and metrics both have.
+    each method is paired with the baseline on the sequences and metrics both have. ``group_of`` maps
+    a sequence id to its bootstrap group (:func:`scene_of` for a tracking split); without it every
+    sequence (episode) is drawn on its own.
     """
     if baseline not in per_method:
         raise EtsimError(f"compare to {baseline!r}: not among the methods {sorted(per_method)}")
@@ -85,15 +117,21 @@ def compare_methods(
                 np.array([base[s][m] for s in ids]),
                 m in LOWER_IS_BETTER,
                 seed,
+                None if group_of is None else [group_of(s) for s in ids],
             )
             for m in metrics
         }
     return out
 
 
-def most_pairs(paired: Mapping[str, Mapping[str, dict]]) -> int:
-    """The most pairs any method's metric was compared on (a table title's count)."""
-    return max((c["pairs"] for metrics in paired.values() for c in metrics.values()), default=0)
+def scene_of(sequence_id: str) -> str:
+    """The scene of a manifest sequence id ``<scene>/<sequence>``: its bootstrap group."""
+    return sequence_id.split("/", 1)[0]
+
+
+def most_pairs(paired: Mapping[str, Mapping[str, dict]], key: str = "pairs") -> int:
+    """The most pairs (``key="groups"``: groups) a method's metric was compared on (a table title's count)."""
+    return max((c[key] for metrics in paired.values() for c in metrics.values()), default=0)
 
 
 def _paired_cell(c: dict | None, fmt: str) -> str:

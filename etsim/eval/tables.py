@@ -62,19 +62,24 @@ def results_table(results: dict, dataset_label: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-#: The metrics ``table.md`` pairs against each ``--compare-to`` baseline.
-COMPARED = ("FA_5px", "TFR_5px", "RMSE_2D", "TFR_0.10m", "E3DTrack_RMSE")
+#: The metrics ``table.md`` pairs against each ``--compare-to`` baseline: FA_2px is where KLT's alignment of
+#: clean simulated events is the more precise, the others the paper's headline 2D and 3D metrics.
+COMPARED = ("FA_2px", "FA_5px", "TFR_5px", "RMSE_2D", "TFR_0.10m", "E3DTrack_RMSE")
 
 
 def comparison_table(results: dict, dataset_label: str) -> str:
     """Markdown: per ``--compare-to`` baseline, every other method's paired differences (``comparisons``)."""
     lines = []
     for baseline, methods in results.get("comparisons", {}).items():
-        n = most_pairs(methods)
-        title = f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences)"
+        n, scenes = most_pairs(methods), most_pairs(methods, "groups")
+        title = (
+            f"### Paired against {baseline} ({dataset_label}, split {results['split']}, {n} sequences "
+            f"in {scenes} scenes)"
+        )
         note = (
-            "Method minus baseline, averaged over the sequences; in brackets its 95 % bootstrap interval; "
-            "then the sequences where the method is better / equal / worse (lower is better for the RMSEs)."
+            "Method minus baseline, averaged over the sequences; in brackets its 95 % bootstrap interval "
+            "(scenes resampled, each with its sequences); then the sequences where the method is better / "
+            "equal / worse (lower is better for the RMSEs)."
         )
         lines += [*paired_block(title, note, methods, [(c, c) for c in COMPARED]), ""]
     return "\n".join(lines)

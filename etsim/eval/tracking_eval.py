@@ -30,7 +30,7 @@ from etsim.data.manifest import load_manifest
 from etsim.data.scene_file import SceneFile
 from etsim.errors import ConfigError, EtsimError
 from etsim.eval.baselines import BASELINES
-from etsim.eval.comparison import compare_methods
+from etsim.eval.comparison import compare_methods, scene_of
 from etsim.eval.learned import LearnedTracker
 from etsim.eval.metrics import mean_over_sequences, metrics_2d, metrics_3d, rows_from_tracks
 from etsim.eval.trackers import PointTracker, Sensor, run_tracker
@@ -242,8 +242,8 @@ def evaluate(
 
     ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`);
     ``streaming`` scores them as :func:`run_method` says. Each method named in ``compare_to`` is a
-    baseline every other method is paired with, sequence by sequence (``results.json``'s
-    ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`).
+    baseline every other method is paired with, sequence by sequence, its interval resampling scenes
+    (``results.json``'s ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`).
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
@@ -272,7 +272,7 @@ def evaluate(
             name: {"mean": mean_over_sequences(list(seqs.values())), "sequences": seqs}
             for name, seqs in per_method.items()
         },
-        "comparisons": {b: compare_methods(per_method, b) for b in compare_to},
+        "comparisons": {b: compare_methods(per_method, b, group_of=scene_of) for b in compare_to},
         "models": {
             name: {**f.args[0].cfg.model_dump(mode="json"), "parameters": count_parameters(f.args[0])}
             for name, f in factories.items()
