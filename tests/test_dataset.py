@@ -5,6 +5,7 @@ from __future__ import annotations
 import itertools
 import json
 import shutil
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -19,6 +20,7 @@ from etsim.data.scene_file import SceneFile
 from etsim.errors import EtsimError
 from etsim.geometry import project, transform_points
 
+ROOT = Path(__file__).resolve().parents[1]
 CI = load_dataset_config("ci")
 
 
@@ -157,3 +159,17 @@ def test_bad_dataset_inputs(tmp_path, capsys):
     bad.write_text("name: x\ntrain_scenes: 1\ntest_scenes: 0\nseconds: 1\nselection: {lengths: [12, 16]}\n")
     assert main(["dataset", "generate", "--config", str(bad), "--out", str(tmp_path / "o")]) == 2
     assert "selection.lengths" in capsys.readouterr().err
+
+
+def test_no_bundled_test_scene_is_a_training_scene_of_another_config():
+    """A scene's seed is (config seed, index): a test scene of one bundled config whose seed is a training
+    scene's of another (seed 2's first scenes are medium's training scenes) would leak into evaluation."""
+    configs = [load_dataset_config(p.stem) for p in sorted((ROOT / "configs" / "dataset").glob("*.yaml"))]
+    assert {c.name for c in configs} >= {"ci", "small", "medium", "evd", "small_test"}
+    seeds = {"train": {}, "test": {}}
+    for c in configs:
+        for i in range(c.n_scenes):
+            seeds[c.split_of(i)].setdefault(gen._scene_seed(c, i), []).append(c.scene_id(i))
+    leaked = {s: (seeds["test"][s], seeds["train"][s]) for s in seeds["test"].keys() & seeds["train"].keys()}
+    assert not leaked
+    assert len(seeds["test"]) == sum(c.test_scenes for c in configs)  # no two test scenes alike either

@@ -67,6 +67,26 @@ def test_zero_motion_scores_match_a_hand_computation(ci_dataset, evaluated):
         assert got["RMSE_2D"] == pytest.approx(np.sqrt(np.mean(drift**2)))
 
 
+def test_sequences_are_split_in_thirds_by_their_image_motion(ci_dataset, evaluated):
+    """Each sequence's motion is its points' median GT motion per step, recomputed here from its file;
+    with 3 sequences each third of the table's block by motion is one sequence, with that one's scores."""
+    out, results = evaluated
+    manifest = json.loads((ci_dataset / "manifest.json").read_text())
+    motion = results["motion_px_per_step"]
+    for s in (s for s in manifest["sequences"] if s["split"] == "test"):
+        with SceneFile(ci_dataset / s["file"]) as f:
+            xy = f.sequence(s["id"].split("/")[1])["trajs_2d"]
+        assert motion[s["id"]] == pytest.approx(np.median(np.linalg.norm(xy[1:] - xy[:-1], axis=-1)))
+    assert len(motion) == 3 and len(set(motion.values())) == 3
+    table = (out / "table.md").read_text()
+    for third, seq_id in zip(("slow", "middle", "fast"), sorted(motion, key=motion.get), strict=True):
+        got = results["methods"]["klt"]["sequences"][seq_id]
+        row = next(line for line in table.splitlines() if line.startswith(f"| klt | {third} "))
+        assert row.endswith(
+            f"| 1 | {got['FA_2px']:.4f} | {got['FA_5px']:.4f} | {got['TFR_5px']:.4f} | {got['RMSE_2D']:.4f} |"
+        )
+
+
 def test_klt_beats_zero_motion_and_depth_lookup_3d(evaluated):
     _, results = evaluated
     m = results["methods"]

@@ -8,7 +8,7 @@ from pathlib import Path
 from agents.etramamba import default_checkpoint
 from etsim.cli import eval_replay_cmd, eval_vo_cmd
 from etsim.data.manifest import load_manifest
-from etsim.eval.tables import ablation_table, comparison_table, results_table
+from etsim.eval.tables import ablation_table, comparison_table, motion_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
 from etsim.files import write_text_atomic
 from etsim.viz.contact_sheet import write_png
@@ -85,7 +85,7 @@ def run_tracking(args: argparse.Namespace) -> None:
         compare_to=args.compare_to,
     )
     label = load_manifest(args.dataset)["name"]
-    table = results_table(results, label)
+    table = results_table(results, label) + "\n" + motion_table(results, label)
     if args.compare_to:
         table += "\n" + comparison_table(results, label)
     write_text_atomic(args.out / "table.md", table)

@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+
 from etsim.eval.comparison import most_pairs, paired_block
+from etsim.eval.metrics import mean_over_sequences
 
 COLUMNS_2D = ("FA_2px", "FA_3px", "FA_5px", "TFR_2px", "TFR_3px", "TFR_5px", "RMSE_2D")
 COLUMNS_3D = (
@@ -83,6 +86,42 @@ def comparison_table(results: dict, dataset_label: str) -> str:
         )
         lines += [*paired_block(title, note, methods, [(c, c) for c in COMPARED]), ""]
     return "\n".join(lines)
+
+
+#: The metrics of ``table.md``'s block by image motion.
+BY_MOTION = ("FA_2px", "FA_5px", "TFR_5px", "RMSE_2D")
+
+
+def motion_table(results: dict, dataset_label: str) -> str:
+    """Markdown: each method's 2D means over the slowest, middle and fastest third of the sequences.
+
+    Thirds by each sequence's median image motion per step (``results.json``'s ``motion_px_per_step``):
+    a tracker's lead can hold on fast sequences and not on slow ones, which one mean over the split hides.
+    """
+    motion = results["motion_px_per_step"]
+    ids = sorted(motion)
+    speed = np.array([motion[i] for i in ids])
+    lo, hi = np.percentile(speed, [100 / 3, 200 / 3])
+    thirds = (
+        (f"slow (<= {lo:.2f} px)", speed <= lo),
+        (f"middle ({lo:.2f}-{hi:.2f} px)", (speed > lo) & (speed <= hi)),
+        (f"fast (> {hi:.2f} px)", speed > hi),
+    )
+    lines = [
+        f"### By image motion ({dataset_label}, split {results['split']})",
+        "",
+        "Each method's means over a third of the sequences, by their points' median image motion per step.",
+        "",
+        "| method | motion per step | sequences | " + " | ".join(BY_MOTION) + " |",
+        "|---" * (len(BY_MOTION) + 3) + "|",
+    ]
+    for name, r in results["methods"].items():
+        for label, chosen in thirds:
+            rows = [r["sequences"][i] for i, c in zip(ids, chosen, strict=True) if c]
+            mean = mean_over_sequences(rows) if rows else {}
+            cells = [_cell(mean.get(c)) for c in BY_MOTION]
+            lines.append(f"| {name} | {label} | {len(rows)} | " + " | ".join(cells) + " |")
+    return "\n".join(lines) + "\n"
 
 
 #: The paper's ablations (Tables 4 and 5, EvD-PointOdyssey, 3D): TFR_0.10m and its "RMSE" (E-3DTrack's).

@@ -208,6 +208,11 @@ def filled_xyz(pred: dict[str, np.ndarray], K: np.ndarray) -> np.ndarray:
     return xyz
 
 
+def image_motion(seq: SequenceInputs) -> float:
+    """The median image motion (px per step) of the sequence's points in its GT: slow sequences from fast."""
+    return float(np.median(np.linalg.norm(np.diff(seq.gt_xy, axis=0), axis=-1)))
+
+
 def score(seq: SequenceInputs, pred: dict[str, np.ndarray]) -> dict[str, float]:
     """2D metrics, and 3D metrics (on the steps after the first, as E-3DTrack) when the method gives 3D."""
     out = metrics_2d(seq.timestamps, seq.gt_xy, seq.timestamps, pred["xy"])
@@ -243,7 +248,8 @@ def evaluate(
     ``checkpoints`` are the trained models the learned methods use (:func:`resolve_methods`);
     ``streaming`` scores them as :func:`run_method` says. Each method named in ``compare_to`` is a
     baseline every other method is paired with, sequence by sequence, its interval resampling scenes
-    (``results.json``'s ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`).
+    (``results.json``'s ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`); each sequence's
+    :func:`image_motion` is ``motion_px_per_step``.
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
     """
     root, out = Path(root), Path(out)
@@ -255,8 +261,10 @@ def evaluate(
     if not entries:
         raise EtsimError(f"{root}: no sequences in split {split!r}")
     per_method: dict[str, dict[str, dict]] = {name: {} for name in factories}
+    motion: dict[str, float] = {}
     for entry in tqdm(entries, desc=f"eval {split}", unit="seq", disable=None):
         seq = load_sequence(root, entry)
+        motion[seq.id] = image_motion(seq)
         preds = {}
         for name, factory in factories.items():
             preds[name] = run_method(factory(), seq, name, streaming)
@@ -273,6 +281,7 @@ def evaluate(
             for name, seqs in per_method.items()
         },
         "comparisons": {b: compare_methods(per_method, b, group_of=scene_of) for b in compare_to},
+        "motion_px_per_step": motion,
         "models": {
             name: {**f.args[0].cfg.model_dump(mode="json"), "parameters": count_parameters(f.args[0])}
             for name, f in factories.items()
