@@ -6,8 +6,8 @@ episode: :func:`etsim.envs.evaluation.paired_agents`) pairs away what they share
 differences (scipy's bootstrap, percentile interval) says how far the mean difference could move with
 other sequences of the same kind; wins / ties / losses count them. Sequences of one scene share its
 textures, layout and motion, so they are not independent draws: with ``groups`` the bootstrap resamples
-whole groups (a tracking split's scenes) with their pairs, which widens the interval to what other
-scenes could give.
+whole groups (a tracking split's scenes) with their pairs, so the interval says what other scenes could
+give (with few groups it is coarse: 3 scenes allow 10 distinct draws).
 """
 
 from __future__ import annotations
