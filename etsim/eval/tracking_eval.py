@@ -2,10 +2,11 @@
 
 ``results.json`` schema: ``{"methods": {NAME: {"mean": {...}, "sequences": {SEQ_ID: {...}}}}, "split":
 ..., "dataset": ..., "streaming": bool, "comparisons": {BASELINE: {NAME: {METRIC: paired difference}}},
-"models": {NAME: model config + "parameters"}}``; each ``{...}`` maps metric names
-(:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give 3D; ``comparisons`` pairs each
-``--compare-to`` baseline with the other methods (:mod:`etsim.eval.comparison`); ``models`` describes
-the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
+"motion_px_per_step": {SEQ_ID: px}, "models": {NAME: model config + "parameters"}}``; each ``{...}``
+maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones only for methods that give 3D;
+``comparisons`` pairs each ``--compare-to`` baseline with the other methods, scenes resampled
+(:mod:`etsim.eval.comparison`); ``motion_px_per_step`` is each sequence's :func:`image_motion`;
+``models`` describes the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
 ``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
 ``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
 
