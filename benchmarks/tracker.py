@@ -1,12 +1,13 @@
 """E-TraMamba's latency per tracking step, FLOPs and training throughput, Mamba against the Transformer.
 
 Latency: one window forward (all ``iterations`` refinements) under ``torch.inference_mode``, warm-up runs
-then the median of repeats, for N points and a window of w steps. The streaming tracker
-(``etsim.eval.learned``) runs the model once per stride s = w / 2 steps, so the latency per tracking step
-is the window's time / s. Each model is built once per config and backbone; the temporal encoding is
-off in every shipped config, so one model runs every window (a config with it on is refused). The
-Transformer variant is the same config with ``backbone: transformer`` (same tokens and heads), timed
-in the same run on the same inputs.
+then the median of repeats, for N points and a window of w steps; ``--iterations 2 1`` times each model
+at both refinement counts K in the same run (a checkpoint trained with ``iterations: 1`` runs the
+second). The streaming tracker (``etsim.eval.learned``) runs the model once per stride s = w / 2 steps,
+so the latency per tracking step is the window's time / s. Each model is built once per config and
+backbone; the temporal encoding is off in every shipped config, so one model runs every window (a config
+with it on is refused). The Transformer variant is the same config with ``backbone: transformer`` (same
+tokens and heads), timed in the same run on the same inputs.
 
 Inputs are synthetic but shaped like real ones: sparse event representations in [0, 1] (10 channels,
 10% of values non-zero) at 346 x 260, smooth depth maps (mono+depth) or a right view and disparities
@@ -190,26 +191,43 @@ def bench_latency(name: str, device: torch.device, args: argparse.Namespace) -> 
     for n in points:
         for w in windows:
             inp, _ = window_inputs(synthetic_batch(models["mamba"].cfg, 1, w, n, device, gen), device)
-            row = {"config": name, "resample": args.resample, "points": n, "window": w, "stride": w // 2}
-            for backbone, model in models.items():
-                try:
-                    with torch.inference_mode():
-                        sec, runs = median_time(
-                            lambda m=model, x=inp: m(x), device, args.warmup, args.repeats, args.budget_s
-                        )
-                except torch.OutOfMemoryError:
-                    row[f"{backbone}_ms_per_step"] = None
-                    row[f"{backbone}_note"] = "out of memory"
-                    torch.cuda.empty_cache()
-                    continue
-                row[f"{backbone}_ms_per_window"] = round(sec * 1e3, 3)
-                row[f"{backbone}_ms_per_step"] = round(sec * 1e3 / (w // 2), 3)
-                row[f"{backbone}_runs"] = runs
-            m, t = row.get("mamba_ms_per_step"), row.get("transformer_ms_per_step")
-            row["transformer_over_mamba"] = round(t / m, 2) if m and t else None
-            rows.append(row)
+            for k in args.iterations or (models["mamba"].cfg.iterations,):
+                rows.append(latency_row(models, inp, k, args, device) | {"config": name})
             del inp
     return rows, note
+
+
+def latency_row(
+    models: dict[str, ETraMamba],
+    inp: WindowInputs,
+    iterations: int,
+    args: argparse.Namespace,
+    device: torch.device,
+) -> dict:
+    """One latency row: each backbone's window forward at ``iterations`` refinements on ``inp``."""
+    n, w = inp.xy.shape[2], inp.xy.shape[1]
+    row = {"resample": args.resample, "iterations": iterations, "points": n, "window": w, "stride": w // 2}
+    for backbone, model in models.items():
+        try:
+            with torch.inference_mode():
+                sec, runs = median_time(
+                    lambda m=model, x=inp: m(x, iterations=iterations),
+                    device,
+                    args.warmup,
+                    args.repeats,
+                    args.budget_s,
+                )
+        except torch.OutOfMemoryError:
+            row[f"{backbone}_ms_per_step"] = None
+            row[f"{backbone}_note"] = "out of memory"
+            torch.cuda.empty_cache()
+            continue
+        row[f"{backbone}_ms_per_window"] = round(sec * 1e3, 3)
+        row[f"{backbone}_ms_per_step"] = round(sec * 1e3 / (w // 2), 3)
+        row[f"{backbone}_runs"] = runs
+    m, t = row.get("mamba_ms_per_step"), row.get("transformer_ms_per_step")
+    row["transformer_over_mamba"] = round(t / m, 2) if m and t else None
+    return row
 
 
 def windows_in(steps: int, window: int) -> list[tuple[int, int]]:
@@ -323,14 +341,19 @@ def bench_training(name: str, device: torch.device, args: argparse.Namespace) ->
 
 
 def judge(latency: list[dict], device: torch.device) -> list[dict]:
-    """The targets at 20 points, window 12, Mamba backbone: met, NOT met, or not judged and why."""
+    """The targets at 20 points, window 12, Mamba backbone, per config and K: met, NOT met, or not judged."""
     out = []
-    for name in sorted({r["config"] for r in latency}):
+    for name, k in sorted({(r["config"], r["iterations"]) for r in latency}):
         small = name.startswith("small")
         target = SMALL_TARGET_MS if small else PAPER_TARGET_MS
         where = "cpu" if small else "cuda"
         row = next(
-            (r for r in latency if r["config"] == name and r["points"] == 20 and r["window"] == 12), None
+            (
+                r
+                for r in latency
+                if (r["config"], r["iterations"]) == (name, k) and r["points"] == 20 and r["window"] == 12
+            ),
+            None,
         )
         ms = row.get("mamba_ms_per_step") if row else None
         if device.type != where:
@@ -342,6 +365,7 @@ def judge(latency: list[dict], device: torch.device) -> list[dict]:
         out.append(
             {
                 "config": name,
+                "iterations": k,
                 "target_ms_per_step": target,
                 "on": where,
                 "mamba_ms_per_step": ms,
@@ -362,10 +386,14 @@ def print_tables(record: dict) -> None:
         print(f"  WARNING: {note}")
     for name, note in record["latency_grids"].items():
         print(f"  {name}: {note}")
-    print(f"{'config':<13} | {'N':>4} | {'w':>3} | {'mamba ms/step':>13} | {'transformer ms/step':>19} | T/M")
+    print(
+        f"{'config':<13} | K | {'N':>4} | {'w':>3} | {'mamba ms/step':>13} | "
+        f"{'transformer ms/step':>19} | T/M"
+    )
     for r in record["latency"]:
         print(
-            f"{r['config']:<13} | {r['points']:>4} | {r['window']:>3} | {r['mamba_ms_per_step']!s:>13} | "
+            f"{r['config']:<13} | {r['iterations']} | {r['points']:>4} | {r['window']:>3} | "
+            f"{r['mamba_ms_per_step']!s:>13} | "
             f"{r['transformer_ms_per_step']!s:>19} | {r['transformer_over_mamba']}"
         )
     if record["flops"]:
@@ -401,7 +429,8 @@ def print_tables(record: dict) -> None:
     print()
     for t in record["targets"]:
         print(
-            f"target {t['config']}: <= {t['target_ms_per_step']} ms/step at N = 20, w = 12 on {t['on']} "
+            f"target {t['config']} (K = {t['iterations']}): <= {t['target_ms_per_step']} ms/step at N = 20, "
+            f"w = 12 on {t['on']} "
             f"(mamba {t['mamba_ms_per_step']} ms): {t['verdict']}"
         )
 
@@ -436,6 +465,12 @@ def main() -> None:
         help="latency with the patches re-read at every iteration's estimates (resample: true, as the "
         "shipped small_mono checkpoint runs)",
     )
+    parser.add_argument(
+        "--iterations",
+        type=int,
+        nargs="+",
+        help="refinements K per window to time, each in the same run (default: each config's own)",
+    )
     parser.add_argument("--json", help="also write the JSON record here (atomically)")
     args = parser.parse_args()
     if args.threads or args.quick:
@@ -445,6 +480,8 @@ def main() -> None:
     args.train_steps = args.train_steps or (2 if args.quick else 5)
     if any(w % 2 for w in args.windows or ()):
         parser.error("windows must be even (stride w/2)")
+    if any(k < 1 for k in args.iterations or ()):
+        parser.error("iterations must be at least 1")
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         parser.error("--device cuda: CUDA is not available")

@@ -90,6 +90,17 @@ def test_the_motion_loss_weight_reaches_the_optimiser(ci_dataset, tmp_path):
     assert any(not torch.equal(a[k], b[k]) for k in a)
 
 
+def test_the_iterations_override_trains_and_ships_a_single_refinement(ci_dataset, tmp_path):
+    """``iterations: 1`` reaches the model the run trains (other weights than K = 2 after the same steps)
+    and the config its checkpoint stores, so a loaded model refines once per window."""
+    train(_config(tmp_path, ci_dataset, iterations=1), tmp_path / "single", stop_after=2)
+    train(_config(tmp_path, ci_dataset), tmp_path / "double", stop_after=2)
+    a, b = _weights(tmp_path / "single" / "last.pt"), _weights(tmp_path / "double" / "last.pt")
+    assert any(not torch.equal(a[k], b[k]) for k in a)
+    model, _ = load_model(tmp_path / "single" / "last.pt")
+    assert model.cfg.iterations == 1 and "iterations" not in TINY_MODEL  # the model config's default is 2
+
+
 def test_unrolled_training_starts_from_init_from_and_resumes_exactly(ci_dataset, tmp_path):
     """Stage 2 (and 5): whole sequences through the tracker's schedule, from a stage-1 model's weights,
     with the model config's warmup and resample set by the training config."""

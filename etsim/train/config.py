@@ -28,6 +28,7 @@ PRESETS = (
     "small_mono_motion",
     "small_mono_whole",
     "small_mono_whole_long",
+    "small_mono_single",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
@@ -105,6 +106,12 @@ class TrainConfig(StrictModel):
         None,
         description="set the model config's resample for this run (stage 5 re-reads the patches at every "
         "iteration's estimates); None: the model config's",
+    )
+    iterations: int | None = pydantic.Field(
+        None,
+        ge=1,
+        description="set the model config's iterations K for this run (a single refinement runs the model "
+        "at about half the cost per window); None: the model config's",
     )
     init_from: str | None = pydantic.Field(
         None,

@@ -152,7 +152,8 @@ def train(
         )
     torch.manual_seed(cfg.seed)
     model_cfg = load_model_config(cfg.model)
-    overrides = {key: getattr(cfg, key) for key in ("warmup", "resample") if getattr(cfg, key) is not None}
+    overridable = ("warmup", "resample", "iterations")
+    overrides = {key: getattr(cfg, key) for key in overridable if getattr(cfg, key) is not None}
     model_cfg = model_cfg.model_copy(update=overrides)
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
