@@ -100,7 +100,7 @@ DEFAULT_STRIDE = 4
 #: The adaptive stride's bounds (``stride=None``, the default), and why it aims at :data:`TARGET_STEP_PX`.
 #: The least is :data:`DEFAULT_STRIDE`, what `office` chose; the most the best fixed stride on `tabletop`
 #: (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %). 1.5 px is where the model's
-#: steps stop coming out short (README, tracking section: per-step gain 0.79-0.86 under 1.5 px, 0.99-1.00
+#: steps stop coming out short (docs/training-log.md: per-step gain 0.79-0.86 under 1.5 px, 0.99-1.00
 #: above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md). Against
 #: the fixed stride 4 (6 episodes each; the fixed stride's `yard` and `objects` over 3): 4.91 against
 #: 5.52 (`office`), 4.50 against 8.35 (`tabletop`), 6.08 against 6.26 (`yard`) and 7.44 against 23.99 %

@@ -2,9 +2,9 @@
 # more as stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate
 # restarted at 1e-4), with an L1 loss on each step's 2D motion beside the paper's terms. Why: stage 9
 # follows small steps short (small's test split: per-step gain 0.79-0.86 for steps under 1.5 px, KLT
-# 0.97-1.02), which the position terms hardly see (README, tracking section).
+# 0.97-1.02), which the position terms hardly see (docs/training-log.md).
 # Result (35 min, kept epoch 7, validation 1.74 px): test FA_5px 0.675 against stage 9's 0.677, the y
-# gain as before (0.73-0.89); not kept (README, tracking section).
+# gain as before (0.73-0.89); not kept (docs/training-log.md).
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

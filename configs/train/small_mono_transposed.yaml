@@ -4,7 +4,7 @@
 # almost only sideways (small's training tracks: median 2.8 px per step along x, 0.4 along y), and on
 # small's test split stage 9's error along y grew as -1.1 x the step's y motion (a step late) where along
 # x it did not (-0.01); KLT's: +0.10 and -0.07. Result (34 min, kept epoch 11, validation 1.76 px): test
-# FA_5px 0.650 against stage 9's 0.677, the y error as before; not kept (README, tracking section).
+# FA_5px 0.650 against stage 9's 0.677, the y error as before; not kept (docs/training-log.md).
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

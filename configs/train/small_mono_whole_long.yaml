@@ -4,7 +4,7 @@
 # last epoch. Result (41 min, the first epoch slowed by a KLT evaluation beside it; kept epoch 6,
 # validation 1.78 px, 1.90-1.99 px at epochs 9-12): test FA_5px 0.699 against stage 10's 0.691 (KLT
 # 0.709), FA_2px 0.404 (0.403), RMSE_2D 10.5 against 9.8 px, TFR_0.10m 0.651 against 0.659; not kept
-# (README, tracking section).
+# (docs/training-log.md).
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
