@@ -14,7 +14,8 @@ import torch
 import agents.etramamba as etramamba_agent
 import etsim
 from agents import ETraMambaAgent, KLTAgent, make_agent, run_episode
-from etsim.cli.main import main
+from etsim.cli import eval_vo_cmd
+from etsim.cli.main import build_parser, main
 from etsim.envs.evaluation import (
     TIMING_KEYS,
     EpisodeLog,
@@ -546,6 +547,20 @@ def test_demo_without_the_shipped_checkpoint_names_it_and_its_training(tmp_path,
     err = capsys.readouterr().err
     assert str(missing[False]) in err and "etsim train --config small_mono" in err
     assert not (tmp_path / "demo").exists()
+
+
+def test_demo_runs_eval_vo_with_the_options_the_readme_gives(tmp_path, monkeypatch):
+    """``etsim demo`` is ``etsim eval vo --agents etramamba,klt,oracle --scenes office --episodes 1
+    --seconds 4``: every option of eval vo arrives, with its default where the demo sets none."""
+    seen = []
+    monkeypatch.setattr(eval_vo_cmd, "run_vo", seen.append)
+    out = str(tmp_path / "demo")
+    assert main(["demo", "--out", out]) == 0
+    argv = ["eval", "vo", "--agents", "etramamba,klt,oracle", "--scenes", "office", "--episodes", "1"]
+    expected = vars(build_parser().parse_args([*argv, "--seconds", "4", "--out", out]))
+    for key in ("command", "action", "run"):
+        expected.pop(key)
+    assert vars(seen[0]) == expected
 
 
 @pytest.mark.parametrize("command", [["eval", "vo", "--agents", "oracle"], ["demo"]])

@@ -11,7 +11,6 @@ import argparse
 from pathlib import Path
 
 from etsim.cli import eval_vo_cmd
-from etsim.envs.evaluation import IMAGE_RATE_HZ
 from etsim.scene.library import DEFAULT_SCENE
 
 #: Sim seconds per agent: a few minutes on the 2-core CPU for the three agents.
@@ -36,22 +35,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> None:
-    """``etsim eval vo --agents etramamba,klt,oracle --scenes <default> --episodes 1`` and its table."""
-    eval_vo_cmd.run_vo(
-        argparse.Namespace(
-            agents="etramamba,klt,oracle",
-            scenes=DEFAULT_SCENE,
-            episodes=1,
-            seconds=args.seconds,
-            out=args.out,
-            checkpoint=args.checkpoint,
-            stereo=False,
-            config=None,
-            width=None,
-            height=None,
-            seed=0,
-            image_rate=IMAGE_RATE_HZ,
-            no_recording=False,
-            threads=args.threads,
-        )
-    )
+    """``etsim eval vo --agents etramamba,klt,oracle --scenes <default> --episodes 1`` and its table.
+
+    The options go through ``eval vo``'s own parser, so every option it adds later has its default here.
+    """
+    argv = ["--agents", "etramamba,klt,oracle", "--scenes", DEFAULT_SCENE, "--episodes", "1"]
+    argv += ["--seconds", str(args.seconds), "--out", str(args.out)]
+    if args.checkpoint is not None:
+        argv += ["--checkpoint", str(args.checkpoint)]
+    if args.threads is not None:
+        argv += ["--threads", str(args.threads)]
+    eval_vo_cmd.run_vo(eval_vo_cmd.parse_vo_args(argv))

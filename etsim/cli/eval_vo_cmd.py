@@ -27,6 +27,19 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
     v = actions.add_parser(
         "vo", help="agents in the closed-loop EventVO env: drift table, trajectories, recordings"
     )
+    _add_arguments(v)
+    v.set_defaults(run=run_vo)
+
+
+def parse_vo_args(argv: list[str]) -> argparse.Namespace:
+    """``argv`` parsed as ``etsim eval vo``'s options, every default filled: how ``etsim demo`` calls it."""
+    parser = argparse.ArgumentParser(prog="etsim eval vo")
+    _add_arguments(parser)
+    return parser.parse_args(argv)
+
+
+def _add_arguments(v: argparse.ArgumentParser) -> None:
+    """``eval vo``'s options."""
     v.add_argument(
         "--agents",
         default=",".join(AGENT_NAMES),
@@ -64,7 +77,6 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
         help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
         "at float rounding (etsim.threads)",
     )
-    v.set_defaults(run=run_vo)
 
 
 def _names(text: str, what: str) -> list[str]:
