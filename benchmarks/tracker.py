@@ -26,10 +26,10 @@ window 12, on synthetic windows; sequences/s = windows/s / windows per 24-step s
 ``TrainWindows`` cuts them (the half window [0, 6) and [0, 12), [6, 18), [12, 24); all timed as full).
 
 Usage: python benchmarks/tracker.py [--device cpu|cuda] [--quick] [--configs small_mono ...] [--threads N]
-[--json PATH]. ``--quick`` (a smoke run, < 1 min): small_mono, N = 20, w = 12, few repeats, 1 thread.
-Prints a JSON record (with the machine, its load and the scan backend) and short tables. Targets: a small
-config under 5 ms per step for 20 points (window 12) on the 2-core CPU; a paper config at most 2.1 ms per
-step for 20 points on a GPU (the paper's 2.11 ms/frame).
+[--iterations K ...] [--json PATH]. ``--quick`` (a smoke run, < 1 min): small_mono, N = 20, w = 12, few
+repeats, 1 thread. Prints a JSON record (with the machine, its load and the scan backend) and short
+tables. Targets: a small config under 5 ms per step for 20 points (window 12) on the 2-core CPU; a paper
+config at most 2.1 ms per step for 20 points on a GPU (the paper's 2.11 ms/frame).
 """
 
 from __future__ import annotations
@@ -192,7 +192,7 @@ def bench_latency(name: str, device: torch.device, args: argparse.Namespace) -> 
         for w in windows:
             inp, _ = window_inputs(synthetic_batch(models["mamba"].cfg, 1, w, n, device, gen), device)
             for k in args.iterations or (models["mamba"].cfg.iterations,):
-                rows.append(latency_row(models, inp, k, args, device) | {"config": name})
+                rows.append({"config": name} | latency_row(models, inp, k, args, device))
             del inp
     return rows, note
 
