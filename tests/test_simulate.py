@@ -61,6 +61,16 @@ def test_outputs_layout_stereo(tmp_path):
     assert not list(tmp_path.glob(".*partial"))
 
 
+def test_seconds_between_two_tracking_steps_end_at_the_last_step(tmp_path):
+    """0.0123 s at 240 Hz: the steps cover [0, 0.0123] and end at 3 / 240 = 0.0125 s, and so do the files."""
+    spec = small("room")
+    simulate(build_scene(spec), job_for(spec, seconds=0.0123), tmp_path)
+    with h5py.File(tmp_path / "tracking.h5") as f:
+        np.testing.assert_allclose(f["t"][:], np.arange(4) / 240.0)
+    with EventFile(tmp_path / "events.h5") as f:
+        assert f.duration_us == 12_500 and f.read_all()["t"].max() <= 12_500
+
+
 def test_renders_every_tracking_step_and_bounds_the_motion_between_renders(tmp_path, monkeypatch):
     spec = small("room")
     times = []
@@ -182,6 +192,37 @@ def test_events_command_from_frames_and_resume(tmp_path, capsys, monkeypatch):
     assert read_events(again).tobytes() == whole.tobytes()
 
 
+def test_events_of_re_rendered_frames_do_not_resume_the_old_partial(tmp_path, monkeypatch):
+    """A run killed on one frames.h5, then the frames rendered anew (another seed) at the same path: the
+    rerun starts afresh and equals a fresh run on the new frames, not a mix of both."""
+    from etsim.events import from_frames
+    from etsim.events.pixel_model import EventSimulator
+
+    spec_path = tmp_path / "scene.yaml"
+    spec_path.write_text(dump_yaml(small("room")))
+    render = ["render", str(spec_path), "--seconds", "0.03", "--rate", "1000", "--out", str(tmp_path)]
+    assert main(render) == 0
+    cfg, out = load_event_config("default"), tmp_path / "ev" / "events.h5"
+    original = EventSimulator.step
+    calls = {"n": 0}
+
+    def dying(self, gray, t):
+        calls["n"] += 1
+        if calls["n"] == 20:
+            raise KeyboardInterrupt
+        return original(self, gray, t)
+
+    monkeypatch.setattr(EventSimulator, "step", dying)
+    with pytest.raises(KeyboardInterrupt):
+        from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, out, checkpoint_frames=8)
+    monkeypatch.setattr(EventSimulator, "step", original)
+    assert main([*render, "--seed", "5"]) == 0
+    from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, out, checkpoint_frames=8)
+    fresh = tmp_path / "fresh" / "events.h5"
+    from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, fresh, checkpoint_frames=8)
+    assert read_events(out).tobytes() == read_events(fresh).tobytes()
+
+
 def test_bad_input_to_the_commands(tmp_path, capsys):
     assert main(["events", str(tmp_path / "none.h5"), "--out", str(tmp_path / "e.h5")]) == 2
     assert "none.h5: no such frames file" in capsys.readouterr().err
@@ -191,3 +232,19 @@ def test_bad_input_to_the_commands(tmp_path, capsys):
         main(["simulate", "tabletop", "--seconds", "0.01", "--config", str(bad), "--out", str(tmp_path)]) == 2
     )
     assert "bad.yaml: cutoff_hz: " in capsys.readouterr().err
+    spec_path = tmp_path / "scene.yaml"
+    spec_path.write_text(dump_yaml(small("room")))
+    assert (
+        main(["render", str(spec_path), "--seconds", "0.005", "--rate", "1000", "--out", str(tmp_path)]) == 0
+    )
+    frames = str(tmp_path / "frames.h5")
+    assert main(["events", frames, "--out", frames]) == 2
+    assert "the frames file itself" in capsys.readouterr().err
+    assert main(["events", frames, "--out", str(tmp_path)]) == 2
+    assert f"{tmp_path}: a folder" in capsys.readouterr().err
+    (tmp_path / "afile").write_text("")
+    assert main(["simulate", "tabletop", "--seconds", "0.01", "--out", str(tmp_path / "afile" / "run")]) == 2
+    assert "afile" in capsys.readouterr().err
+    with pytest.raises(SystemExit) as exited:  # argparse: usage and the error, status 2
+        main(["render", "office", "--seconds", "0.01", "--seed", "-1", "--out", str(tmp_path)])
+    assert exited.value.code == 2 and "argument --seed: must be >= 0, got -1" in capsys.readouterr().err

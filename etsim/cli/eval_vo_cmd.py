@@ -12,6 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from agents import AGENT_NAMES, default_checkpoint, make_agent, parse_agent
+from etsim.cli.arg_types import non_negative_int, positive_float
 from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
 from etsim.errors import EtsimError
@@ -58,9 +59,12 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     v.add_argument("--config", type=Path, help="env config YAML (default: configs/env/default.yaml)")
     v.add_argument("--width", type=int, help="image width (replaces the config's)")
     v.add_argument("--height", type=int, help="image height (replaces the config's)")
-    v.add_argument("--seed", type=int, default=0)
+    v.add_argument("--seed", type=non_negative_int, default=0)
     v.add_argument(
-        "--image-rate", type=float, default=IMAGE_RATE_HZ, help="images per sim second in logs and recordings"
+        "--image-rate",
+        type=positive_float,
+        default=IMAGE_RATE_HZ,
+        help="images per sim second in logs and recordings",
     )
     v.add_argument("--no-recording", action="store_true", help="skip the rerun recordings")
     v.add_argument(

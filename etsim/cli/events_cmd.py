@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from etsim.cli.arg_types import non_negative_int
 from etsim.events.config import load_event_config
 from etsim.events.events_file import EventFile
 from etsim.events.from_frames import events_from_frames
@@ -17,7 +18,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--config", default="default", help="event preset (clean, default, noisy, train) or a YAML file"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor's mismatch and noise")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the sensor's mismatch and noise")
     p.add_argument("--out", type=Path, required=True, help="events .h5 (a stereo rig adds <name>_right.h5)")
     p.set_defaults(run=run)
 

@@ -41,12 +41,21 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Run the command line; an etsim error prints one clear message and exits with status 2."""
+    """Run the command line; an etsim error prints one clear message and exits with status 2.
+
+    So does an error of the file system (an ``--out`` under an existing file, a folder where a file goes,
+    no permission, a full disk): its path and reason, not a traceback; what a resumable job had written
+    stays for its rerun.
+    """
     args = build_parser().parse_args(argv)
     try:
         args.run(args)
     except EtsimError as err:
         print(f"etsim: error: {err}", file=sys.stderr)
+        return 2
+    except OSError as err:
+        where = f"{err.filename}: " if err.filename is not None else ""
+        print(f"etsim: error: {where}{err.strerror or err}", file=sys.stderr)
         return 2
     return 0
 

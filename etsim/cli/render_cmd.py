@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from etsim.cli.arg_types import non_negative_int
 from etsim.config import dump_yaml
 from etsim.render.frames_file import FramesJob, write_frames
 from etsim.render.stream import FrameStream
@@ -20,7 +21,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--seconds", type=float, required=True, help="sim seconds to render")
     p.add_argument("--rate", type=float, default=1000.0, help="render rate in Hz of sim time (default 1000)")
     p.add_argument(
-        "--seed", type=int, default=None, help="domain-randomise textures, lights, motion with this seed"
+        "--seed",
+        type=non_negative_int,
+        default=None,
+        help="domain-randomise textures, lights, motion with this seed",
     )
     p.add_argument("--rgb", action="store_true", help="also store /rgb")
     p.add_argument("--segmentation", action="store_true", help="also store /geom_id and /body_id")

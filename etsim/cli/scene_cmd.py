@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from etsim.cli.arg_types import positive_int
 from etsim.config import dump_yaml
 from etsim.files import write_text_atomic
 from etsim.render.stream import FrameStream
@@ -28,7 +29,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     g.set_defaults(run=run_generate)
     v = scene_sub.add_parser("preview", help="render a contact sheet: RGB, depth, segmentation over time")
     v.add_argument("scene", help="a bundled scene name, a scene .yaml, or an MJCF .xml")
-    v.add_argument("--times", type=int, default=4, help="number of times along one trajectory loop")
+    v.add_argument("--times", type=positive_int, default=4, help="number of times along one trajectory loop")
     v.add_argument("--out", type=Path, required=True, help="output .png file")
     v.set_defaults(run=run_preview)
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from etsim.cli.arg_types import non_negative_int
 from etsim.cli.render_cmd import scene_for
 from etsim.config import dump_yaml
 from etsim.events.config import load_event_config
@@ -22,10 +23,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--config", default="default", help="event preset (clean, default, noisy, train) or a YAML file"
     )
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor's mismatch and noise")
+    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the sensor's mismatch and noise")
     p.add_argument(
         "--scene-seed",
-        type=int,
+        type=non_negative_int,
         default=None,
         help="domain-randomise textures, lights, motion with this seed",
     )

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 from tqdm import tqdm
 
+from etsim.errors import EtsimError
 from etsim.events.config import EventConfig
 from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
@@ -30,6 +31,11 @@ def events_from_frames(
     with FramesFile(frames_path) as probe:
         cameras = ["left", "right"] if probe.stereo else ["left"]
     paths = [out_path, right_events_path(out_path)][: len(cameras)]
+    for path in paths:
+        if path.is_dir():
+            raise EtsimError(f"--out {path}: a folder; give the events file, e.g. {path / 'events.h5'}")
+        if path.resolve() == frames_path.resolve():
+            raise EtsimError(f"--out {path}: the frames file itself; the events would replace the frames")
     seeds = camera_seeds(seed, len(cameras))
     return [
         _one_camera(frames_path, camera, config, cam_seed, path, checkpoint_frames)
@@ -49,6 +55,9 @@ def _one_camera(
                 "config": config.model_dump(mode="json"),
                 "seed": seed,
                 "n": len(frames),
+                # the frames' own job and the file's identity: a re-rendered frames.h5 starts afresh
+                "frames_job": str(frames.attrs.get("job", "")),
+                "frames_stat": [frames_path.stat().st_size, frames_path.stat().st_mtime_ns],
             },
             sort_keys=True,
         )

@@ -110,7 +110,8 @@ def simulate(
             for w in (*writers, tracking):
                 w.abort()
             raise
-    duration_us = to_us(job.seconds)
+    # the steps cover [0, seconds] and end past it when seconds is not a whole number of them
+    duration_us = max(to_us(job.seconds), to_us(float(steps[-1])))
     report.paths = [w.close(duration_us) for w in writers] + [tracking.close()]
     report.wall_s = time.perf_counter() - start
     return report
