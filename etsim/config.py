@@ -15,9 +15,9 @@ M = TypeVar("M", bound=pydantic.BaseModel)
 
 
 class StrictModel(pydantic.BaseModel):
-    """Base of every config model: unknown keys are errors, values are immutable once validated."""
+    """Base of every config model: unknown keys are errors, numbers finite, values frozen once validated."""
 
-    model_config = pydantic.ConfigDict(extra="forbid", frozen=True)
+    model_config = pydantic.ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 def read_yaml(path: str | Path) -> Any:

@@ -35,6 +35,10 @@ def test_default_config_file_is_the_model_default_and_errors_name_the_key(tmp_pa
     bad.write_text("pilot: {mode: sideways}\n")
     with pytest.raises(ConfigError, match=r"env.yaml: pilot.mode"):
         load_env_config(bad)
+    with pytest.raises(ConfigError, match=r"episode_seconds: Input should be a finite number \(got inf\)"):
+        load_env_config({"episode_seconds": float("inf")})
+    with pytest.raises(ConfigError, match=r"max_features 5 is below odometry\.min_inliers 8"):
+        load_env_config({"max_features": 5})
 
 
 @pytest.mark.parametrize("env_id", IDS)
@@ -123,8 +127,10 @@ def test_bad_actions_give_clear_errors_or_the_documented_fallback():
     nan = {**good, "points": good["points"].copy()}
     nan["points"][np.flatnonzero(good["valid"])[0]] = np.nan
     dup = {**good, "ids": np.where(good["valid"].astype(bool), 7, good["ids"])}
+    far = {**good, "points": good["points"].astype(np.float64) * 1e200}  # once an SVD failure in the fit
     cases = [
         (nan, r"action\['points'\]\[\d+\].*NaN"),
+        (far, r"action\['points'\]\[\d+\].*outside the action space's \+-200 m"),
         ({**good, "points": good["points"][:, :2]}, r"action\['points'\]: expected shape \(64, 3\)"),
         ({**good, "ids": good["ids"][:10]}, r"action\['ids'\]: expected shape"),
         (dup, r"action\['ids'\]: id 7 appears"),

@@ -13,7 +13,7 @@ import yaml
 
 from etsim.config import validate
 from etsim.errors import EtsimError
-from etsim.train.checkpoint import load_checkpoint, load_model
+from etsim.train.checkpoint import load_checkpoint, load_model, save_checkpoint
 from etsim.train.config import TrainConfig
 from etsim.train.trainer import train, transposed
 
@@ -280,6 +280,20 @@ def _tiny_mono(tmp_path) -> str:
 def test_resume_needs_a_run(ci_dataset, tmp_path):
     with pytest.raises(EtsimError, match="nothing to resume"):
         train(_config(tmp_path, ci_dataset), tmp_path / "none", resume=True)
+
+
+def test_resume_refuses_a_changed_model_yaml_and_a_model_file(ci_dataset, tmp_path):
+    """The train config names the model YAML by path: an edit there since the kill is refused by field, not
+    a size mismatch deep in torch (or, for a field without weights, a run silently mixing two models)."""
+    cfg, out = _config(tmp_path, ci_dataset), tmp_path / "run"
+    train(cfg, out, stop_after=1)
+    (tmp_path / "tiny.yaml").write_text(yaml.safe_dump({**TINY_MODEL, "iterations": 1}))
+    with pytest.raises(EtsimError, match=r"different model config \(.*tiny.yaml: fields iterations\)"):
+        train(cfg, out, resume=True)
+    state = load_checkpoint(out / "last.pt")
+    save_checkpoint(out / "last.pt", {"model": state["model"], "model_config": state["model_config"]})
+    with pytest.raises(EtsimError, match=r"last\.pt: not a training state .*a model\.pt"):
+        train(cfg, out, resume=True)
 
 
 @pytest.mark.parametrize(

@@ -18,6 +18,7 @@ from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
 from etsim.errors import EtsimError
 from etsim.scene.library import DEFAULT_SCENE
 from etsim.threads import set_cpu_threads
+from etsim.train.checkpoint import load_checkpoint, model_config_of
 from etsim.viz.contact_sheet import write_png
 from etsim.viz.recording import write_episode_recording
 from etsim.viz.trajectory_plot import trajectory_plot
@@ -109,7 +110,17 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
     checkpoint = args.checkpoint
     if "etramamba" in agents and checkpoint is None:
         checkpoint = default_checkpoint(args.stereo)
+    if "etramamba" in agents:  # the wrong kind fails now, not after the other agents have run
+        mode = model_config_of(load_checkpoint(checkpoint), str(checkpoint)).mode
+        if (mode == "stereo") != args.stereo:
+            env = "the stereo env (--stereo)" if args.stereo else "the mono+depth env (no --stereo)"
+            raise EtsimError(f"--checkpoint {checkpoint}: a {mode} model cannot drive {env}")
     config = load_env_config(args.config).model_dump(mode="json")
+    if config["action_mode"] != "features":
+        raise EtsimError(
+            f"--config {args.config}: action_mode {config['action_mode']!r}; the agents of eval vo send "
+            "features (action_mode: features)"
+        )
     config.update({k: v for k, v in (("width", args.width), ("height", args.height)) if v is not None})
     panels: dict[str, dict[str, tuple]] = {}
 

@@ -12,13 +12,15 @@ quaternion is normalised, so any non-zero one is accepted).
 What is checked, and what happens (:class:`ActionError` is a ``ValueError`` naming the field):
 
 - not a dict with exactly these keys, a wrong shape, non-integer ids, valid values other than 0/1,
-  negative ids, NaN/inf in a valid point, an id repeated among valid slots, a NaN/inf or zero-norm pose:
+  negative ids, NaN/inf in a valid point or a coordinate beyond ``MAX_POINT_M``, an id repeated among
+  valid slots, a NaN/inf or zero-norm pose:
   :class:`ActionError`;
 - whatever an invalid slot holds (NaN included) is ignored;
 - no valid features, or too few consistent ones: not an error; the odometry repeats its last motion
   (constant velocity) and ``info["vo_ok"]`` is False (``info["n_features"]`` says how many were given);
   a step with no valid feature also keeps the odometry's reference keyframe, so the next step with
-  features is fitted against it.
+  features is fitted against it, and one whose features are all new to it adds them to it at the
+  predicted pose (:class:`~etsim.vo.odometry.FeatureOdometry`).
 """
 
 from __future__ import annotations
@@ -111,6 +113,12 @@ def check_features(action: object, max_features: int) -> Features:
     if bad.size:
         raise ActionError(
             f"action['points'][{bad[0]}] = {points[bad[0]].tolist()}: NaN or inf in a valid slot"
+        )
+    far = np.flatnonzero(valid & (np.abs(points) > MAX_POINT_M).any(axis=1))
+    if far.size:
+        raise ActionError(
+            f"action['points'][{far[0]}] = {points[far[0]].tolist()}: outside the action space's "
+            f"+-{MAX_POINT_M:g} m in a valid slot"
         )
     kept, counts = np.unique(ids[valid], return_counts=True)
     if (counts > 1).any():

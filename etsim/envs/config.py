@@ -101,6 +101,11 @@ class EnvConfig(StrictModel):
                 f"episode_seconds x tracking_rate_hz must give at least 2 steps, got "
                 f"{self.episode_seconds} x {self.tracking_rate_hz}"
             )
+        if self.action_mode == "features" and self.max_features < self.odometry.min_inliers:
+            raise ValueError(
+                f"max_features {self.max_features} is below odometry.min_inliers "
+                f"{self.odometry.min_inliers}: the VO could never fit a step"
+            )
         return self
 
 

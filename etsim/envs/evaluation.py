@@ -36,6 +36,7 @@ from etsim.errors import EtsimError
 from etsim.eval.comparison import compare_methods, most_pairs, paired_block
 from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
+from etsim.scene.library import resolve_scene
 from etsim.vo.metrics import trajectory_metrics
 from etsim.vo.track_error import first_sight_errors_px
 from etsim.vo.tum import write_tum
@@ -358,6 +359,12 @@ def evaluate_vo(
     unknown = [b for b in compare_to if b not in agents]
     if unknown:
         raise EtsimError(f"compare to {unknown[0]!r}: not among the agents run, {list(agents)}")
+    stems = [Path(scene).stem for scene in scenes]  # the episodes' folder names
+    twice = sorted({stem for stem in stems if stems.count(stem) > 1})
+    if twice:
+        raise EtsimError(f"scenes {list(scenes)}: {twice[0]!r} twice; its episodes would share folders")
+    for scene in scenes:  # a bad scene fails before the others have run, not after
+        resolve_scene(scene)
     cfg = load_env_config(config).model_copy(update={"episode_seconds": float(seconds)})
     cfg = load_env_config(cfg.model_dump(mode="json"))  # validated again with the new length
     out = Path(out)

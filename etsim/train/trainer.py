@@ -155,6 +155,14 @@ def train(
     overridable = ("warmup", "resample", "iterations")
     overrides = {key: getattr(cfg, key) for key in overridable if getattr(cfg, key) is not None}
     model_cfg = model_cfg.model_copy(update=overrides)
+    if state is not None:  # the model YAML is a path in the train config: it may have changed since
+        saved = model_config_of(state, str(out / "last.pt"))
+        if saved != model_cfg:
+            diff = [k for k in type(model_cfg).model_fields if getattr(saved, k) != getattr(model_cfg, k)]
+            raise EtsimError(
+                f"{out / 'last.pt'}: was trained with a different model config ({cfg.model}: fields "
+                f"{', '.join(diff)}); cannot resume"
+            )
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
     spec = WindowSpec(
@@ -356,12 +364,21 @@ def _initial_weights(path: Path, model: ETraMamba) -> dict:
     return weights
 
 
+#: What ``last.pt`` holds beside the model and its config (``payload()`` in :func:`train`).
+_STATE_KEYS = ("train_config", "optimizer", "scheduler", "step", "history", "best_val_epe_px", "epoch_losses")
+
+
 def _load_state(out: Path, cfg: TrainConfig) -> dict:
     """The training state of ``out/last.pt``, which must come from the same training config."""
     path = out / "last.pt"
     if not path.exists():
         raise EtsimError(f"{out}: nothing to resume (no last.pt)")
     state = load_checkpoint(path)
+    missing = [k for k in _STATE_KEYS if k not in state]
+    if missing:
+        raise EtsimError(
+            f"{path}: not a training state (no {', '.join(missing)}); a model.pt? a run's state is last.pt"
+        )
     saved = validate(TrainConfig, state.get("train_config"), f"{path}: train_config")
     if saved != cfg:
         diff = [k for k in type(cfg).model_fields if getattr(saved, k) != getattr(cfg, k)]
