@@ -98,7 +98,18 @@ def test_interrupted_generation_resumes_to_the_same_manifest(dataset, tmp_path, 
         generate_dataset(CI, tmp_path, progress=False)
     partial = json.loads((tmp_path / "manifest.json").read_text())
     assert not partial["complete"] and list(partial["scenes"]) == ["ci_0000"]  # lists finished scenes only
+    assert check_dataset(tmp_path) == [
+        f"{tmp_path / 'manifest.json'}: incomplete: 1 of 2 scenes; rerun `etsim dataset generate` with the "
+        "same --config and --out to finish it"
+    ]
     monkeypatch.setattr(gen, "generate_one", original)
+    (tmp_path / "manifest.json").unlink()  # as a SIGKILL leaves it: the finished scene's sidecar alone
+    with pytest.raises(EtsimError, match=r"ci_0000\.json: written by another dataset config"):
+        generate_dataset(CI.model_copy(update={"seed": CI.seed + 1}), tmp_path, progress=False)
+    (tmp_path / "manifest.json").write_text('{"format": ')
+    with pytest.raises(EtsimError, match=r"manifest\.json: not valid JSON"):
+        generate_dataset(CI, tmp_path, progress=False)
+    (tmp_path / "manifest.json").unlink()
     generate_dataset(CI, tmp_path, progress=False)
     a = json.loads((tmp_path / "manifest.json").read_text())
     b = json.loads((dataset / "manifest.json").read_text())

@@ -9,6 +9,7 @@ scenes after every run, so it never lists a half-written file.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import multiprocessing
 import shutil
@@ -120,6 +121,7 @@ def generate_one(cfg_json: str, index: int, out_dir: str) -> dict:
     checksum = file_checksum(path)
     sidecar = {
         "scene": scene_id,
+        "config_sha256": config_digest(cfg),
         "file": f"scenes/{scene_id}.h5",
         "split": cfg.split_of(index),
         "kind": spec.kind,
@@ -230,14 +232,32 @@ def _body_poses(scene: BuiltScene, times: np.ndarray) -> list[BodyPoses]:
 # --------------------------------------------------------------------------------------------- a dataset
 
 
+def config_digest(cfg: DatasetConfig) -> str:
+    """SHA-256 of the config's JSON: each sidecar names the config that made its scene."""
+    return hashlib.sha256(cfg.model_dump_json().encode()).hexdigest()
+
+
 def finished_scenes(cfg: DatasetConfig, out: Path) -> dict[int, dict]:
-    """Scenes whose file and sidecar both exist and agree (the checksum is verified)."""
-    done = {}
+    """Scenes whose file and sidecar both exist and agree (the checksum is verified).
+
+    A sidecar that is not JSON is debris of an interrupted write elsewhere: its scene is made again. One
+    of another config (a run killed before its manifest, then started with another ``--config`` on the
+    same ``--out``) is an error, as a manifest of another config is; sidecars written before etsim
+    recorded the config are taken on the manifest's word (:func:`_check_same_config`).
+    """
+    done, digest = {}, config_digest(cfg)
     for index in range(cfg.n_scenes):
         sidecar = out / "scenes" / f"{cfg.scene_id(index)}.json"
         h5 = out / "scenes" / f"{cfg.scene_id(index)}.h5"
         if sidecar.is_file() and h5.is_file():
-            entry = json.loads(sidecar.read_text())
+            try:
+                entry = json.loads(sidecar.read_text())
+            except json.JSONDecodeError:
+                continue
+            if not isinstance(entry, dict):
+                continue
+            if entry.get("config_sha256", digest) != digest:
+                raise EtsimError(f"{sidecar}: written by another dataset config; use a new --out folder")
             if entry.get("checksum") == file_checksum(h5):
                 done[index] = entry
     return done
@@ -314,7 +334,12 @@ def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
     """Refuse to mix two datasets in one folder: a manifest there must come from the same config."""
     path = out / MANIFEST
     if path.is_file():
-        old = json.loads(path.read_text()).get("config")
+        try:
+            old = json.loads(path.read_text()).get("config")
+        except json.JSONDecodeError as err:
+            raise EtsimError(
+                f"{path}: not valid JSON ({err}); delete it and rerun: the scenes' own sidecars rebuild it"
+            ) from None
         if old != cfg.model_dump(mode="json"):
             raise EtsimError(f"{path}: written by another dataset config; use a new --out folder")
 

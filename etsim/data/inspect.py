@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-from etsim.data.manifest import load_manifest
+from etsim.data.manifest import MANIFEST, load_manifest
 from etsim.data.scene_file import SceneFile, file_checksum
 from etsim.errors import EtsimError
 
@@ -93,10 +93,17 @@ def format_stats(stats: dict[str, SplitStats]) -> str:
 
 
 def check_dataset(root: Path) -> list[str]:
-    """Every problem found: missing or changed scene files (checksum), unreadable or mis-shaped sequences."""
+    """Every problem found: an unfinished run, missing or changed scene files, unreadable or bad sequences."""
     root = Path(root)
     manifest = load_manifest(root)
     problems = []
+    if not manifest.get("complete", False):
+        config = manifest.get("config", {})
+        n = config.get("train_scenes", 0) + config.get("test_scenes", 0)
+        problems.append(
+            f"{root / MANIFEST}: incomplete: {len(manifest['scenes'])} of {n} scenes; "
+            f"rerun `etsim dataset generate` with the same --config and --out to finish it"
+        )
     for scene, entry in manifest["scenes"].items():
         path = root / entry["file"]
         if not path.is_file():
