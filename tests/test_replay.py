@@ -12,6 +12,7 @@ from etsim.cli.main import main
 from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import EpisodeLog
 from etsim.envs.replay import replay_estimate, replay_run
+from etsim.errors import EtsimError
 
 pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
@@ -88,3 +89,18 @@ def test_the_command_writes_its_table_and_names_what_it_cannot_replay(run, tmp_p
     assert f"{empty}: no <agent>/<episode>/episode.npz" in capsys.readouterr().err
     assert main(["eval", "replay", str(empty)]) == 2
     assert f"{empty / 'results.json'}: no env config to replay" in capsys.readouterr().err
+
+
+def test_only_the_episodes_the_run_lists_are_replayed(run, tmp_path):
+    """An earlier run's logs left in the folder (another agent) are not this run's: results.json says which
+    are; a listed log that is gone is an error naming it."""
+    import shutil
+
+    copy = tmp_path / "run"
+    shutil.copytree(run, copy)
+    shutil.copytree(copy / "oracle:0.005", copy / "oracle:0.01")  # as `--agents oracle:0.01` left it before
+    cfg = load_env_config(json.loads((copy / "results.json").read_text())["config"]).odometry
+    assert list(replay_run(copy, cfg)["agents"]) == ["oracle:0.005"]
+    (copy / "oracle:0.005" / "office_001" / "episode.npz").unlink()
+    with pytest.raises(EtsimError, match=r"office_001/episode\.npz: listed in .*results\.json but missing"):
+        replay_run(copy, cfg)

@@ -9,6 +9,7 @@ the path the logged estimate steered it on, so a closed-loop run of the new sett
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
@@ -36,7 +37,11 @@ def replay_estimate(log: EpisodeLog, config: OdometryConfig) -> np.ndarray:
 
 
 def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
-    """Replay every ``RUN/<agent>/<episode>/episode.npz``: per agent and episode, logged and replayed metrics.
+    """Replay the run's episodes: per agent and episode, logged and replayed metrics.
+
+    The episodes are those ``RUN/results.json`` lists (``RUN/<agent>/<episode>/episode.npz``), so the logs
+    of an earlier run into the same folder that this one did not repeat are left out; a run without
+    ``results.json`` (stopped before its end) replays every log it holds.
 
     Returns ``{"agents": {NAME: {"mean": {...}, "sem": {...}, "episodes": [{...}]}}}`` (``results.json``'s
     schema, :func:`~etsim.envs.evaluation.agent_summary`), each ``{...}`` holding ``logged_<key>`` and
@@ -44,7 +49,18 @@ def replay_run(run: str | Path, config: OdometryConfig) -> dict[str, Any]:
     equals the logged one exactly), the mean its share.
     """
     run = Path(run)
-    logs = sorted(run.glob("*/*/episode.npz"))
+    index = run / "results.json"
+    if index.is_file():
+        try:
+            listed = json.loads(index.read_text())["agents"]
+            logs = [run / a / e["episode"] / "episode.npz" for a, r in listed.items() for e in r["episodes"]]
+        except (json.JSONDecodeError, KeyError, TypeError) as err:
+            raise EtsimError(f"{index}: not an `etsim eval vo` results file ({err!r})") from None
+        missing = [p for p in logs if not p.is_file()]
+        if missing:
+            raise EtsimError(f"{missing[0]}: listed in {index} but missing")
+    else:
+        logs = sorted(run.glob("*/*/episode.npz"))
     if not logs:
         raise EtsimError(f"{run}: no <agent>/<episode>/episode.npz (a folder `etsim eval vo --out` wrote)")
     rows: dict[str, list[dict[str, Any]]] = {}
