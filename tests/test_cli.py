@@ -66,6 +66,29 @@ def test_user_mjcf_gets_a_rig_and_lights(tmp_path):
         assert np.isfinite(depth).all() and depth.min() < 10
 
 
+def test_a_user_mjcf_keeps_its_physics_and_is_framed_without_its_floor(tmp_path):
+    """The file's own gravity and timestep are the scene's; a 50 m floor does not push the orbit out to
+    75 m (MuJoCo's extent counts the plane): the rig circles the box at the closest radius, 1.2 m."""
+    from etsim.scene import build_scene
+    from etsim.scene.library import scene_from_mjcf
+
+    xml = tmp_path / "floating.xml"
+    xml.write_text(
+        '<mujoco><option gravity="0 0 0" timestep="0.005"/><worldbody>'
+        '<geom type="plane" size="50 50 0.1"/><body pos="0 0 0.5"><freejoint/>'
+        '<geom type="sphere" size="0.1"/></body></worldbody></mujoco>'
+    )
+    spec = scene_from_mjcf(xml)
+    assert spec.physics.timestep == 0.005 and spec.physics.gravity == (0.0, 0.0, 0.0)
+    model = build_scene(spec).model
+    assert model.opt.timestep == 0.005 and np.array_equal(model.opt.gravity, [0.0, 0.0, 0.0])
+    first = np.array(spec.trajectory.positions[0])
+    np.testing.assert_allclose(first[:2], [1.2, 0.0], atol=1e-9)  # centre (0, 0) + radius 1.2 along x
+    empty = tmp_path / "empty.xml"
+    empty.write_text("<mujoco><worldbody/></mujoco>")
+    assert main(["render", str(empty), "--seconds", "0.01", "--out", str(tmp_path / "e")]) == 2
+
+
 def test_bad_input_exits_2_with_a_named_error(tmp_path):
     bad = tmp_path / "bad.yaml"
     bad.write_text("name: x\ntrajectory: {kind: lookat, positions: [[0,0,1]], targets: [[1,0,1]]}\n")

@@ -10,7 +10,7 @@ import numpy as np
 from etsim.config import load_yaml_model
 from etsim.errors import ConfigError
 from etsim.resources import data_dir
-from etsim.scene.spec import LookAtTrajectorySpec, SceneSpec
+from etsim.scene.spec import LookAtTrajectorySpec, PhysicsSpec, SceneSpec
 
 DEFAULT_SCENE = "office"
 
@@ -38,7 +38,9 @@ def scene_from_mjcf(path: str | Path) -> SceneSpec:
         model = mujoco.MjModel.from_xml_path(str(path))
     except Exception as err:
         raise ConfigError(f"{path}: MuJoCo could not load this MJCF: {err}") from err
-    center, extent = np.asarray(model.stat.center), float(model.stat.extent)
+    if model.ngeom == 0:
+        raise ConfigError(f"{path}: the model has no geoms: nothing for the camera to see")
+    center, extent = _extent(model)
     radius = max(1.2, 1.5 * extent)
     angles = np.linspace(0, 2 * np.pi, 6, endpoint=False)
     positions = [(center + [radius * np.cos(a), radius * np.sin(a), 0.4 * radius]).tolist() for a in angles]
@@ -46,7 +48,24 @@ def scene_from_mjcf(path: str | Path) -> SceneSpec:
         (center + [0.1 * extent * np.cos(2 * a), 0.1 * extent * np.sin(2 * a), 0.0]).tolist() for a in angles
     ]
     trajectory = LookAtTrajectorySpec(kind="lookat", positions=positions, targets=targets)
-    return SceneSpec(name=path.stem, kind="custom", mjcf=str(path), trajectory=trajectory)
+    physics = PhysicsSpec(timestep=model.opt.timestep, gravity=tuple(model.opt.gravity.tolist()))
+    return SceneSpec(name=path.stem, kind="custom", mjcf=str(path), trajectory=trajectory, physics=physics)
+
+
+def _extent(model: mujoco.MjModel) -> tuple[np.ndarray, float]:
+    """Centre and radius of the model's bounding sphere at rest, its planes left out.
+
+    MuJoCo's ``stat.extent`` counts a floor plane's size, so a model on a 50 m floor would be seen from
+    75 m, a dot; a plane is infinite to the renderer anyway. A model of planes alone keeps MuJoCo's.
+    """
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    solid = model.geom_type != mujoco.mjtGeom.mjGEOM_PLANE
+    if not solid.any():
+        return np.asarray(model.stat.center), float(model.stat.extent)
+    pos, r = data.geom_xpos[solid], model.geom_rbound[solid][:, None]
+    lo, hi = (pos - r).min(axis=0), (pos + r).max(axis=0)
+    return (lo + hi) / 2, float(np.linalg.norm(hi - lo) / 2)
 
 
 def resolve_scene(ref: str | Path) -> SceneSpec:

@@ -191,7 +191,11 @@ class SkySpec(StrictModel):
 
 
 class PhysicsSpec(StrictModel):
-    """MuJoCo integration settings, used only when free bodies are present."""
+    """MuJoCo integration settings, used only when free bodies are present.
+
+    A scene made from a user's MJCF file (``etsim render robot.xml``) takes the file's own ``<option>``
+    timestep and gravity; a YAML scene sets them here (its ``mjcf`` base's are replaced).
+    """
 
     timestep: float = Field(0.001, gt=0, le=0.01, description="seconds")
     gravity: Vec3 = (0.0, 0.0, -9.81)
