@@ -273,6 +273,8 @@ def test_eval_runs_trained_checkpoints(ci_dataset, tmp_path):
     assert set(results) == {"etramamba+depth", "etramamba+stereo", "etramamba+stereo:match", "klt"}
     with pytest.raises(ConfigError, match="'etramamba:map' needs --checkpoint with a trained mono_depth"):
         resolve_methods(["etramamba:map"], [paths[1]])
+    with pytest.raises(ConfigError, match=r"stereo\.pt: no method runs it .*add etramamba to --methods"):
+        resolve_methods(["klt"], [paths[1]])  # once scored klt alone without a word
     for name in ("etramamba+depth", "etramamba+stereo", "etramamba+stereo:match"):
         mean = results[name]["mean"]
         assert 0 <= mean["FA_5px"] <= 1 and np.isfinite(mean["RMSE_3D"])

@@ -84,9 +84,9 @@ def resolve_methods(
     backbone, with the model's own 3D; ``<family>:map`` its mono+depth ones and ``<family>:match`` its
     stereo ones with the sensor's 3D at their pixels (:data:`SENSOR_3D`), named ``etramamba+depth:map``
     and ``etramamba+stereo:match``. Asking for one without a checkpoint of it is an error that says
-    what to pass. With ``ablation`` every checkpoint is a method of its own,
-    ``<family>+<mode>@<label>`` (:func:`checkpoint_label`), whatever ``methods`` says about learned
-    families.
+    what to pass, and so is a checkpoint no method runs. With ``ablation`` every checkpoint is a method
+    of its own, ``<family>+<mode>@<label>`` (:func:`checkpoint_label`), whatever ``methods`` says about
+    learned families.
     """
     out: dict[str, Callable[[], PointTracker]] = {}
     models = {}
@@ -101,6 +101,7 @@ def resolve_methods(
                 f"checkpoints {models[name][0]} and {path} are both {name}; pass one of each kind"
             )
         models[name] = (path, model)
+    used: set[str] = set()
     for name in methods:
         family, _, source = name.partition(":")
         if family in LEARNED.values() and source in ("", *SENSOR_3D):
@@ -115,6 +116,7 @@ def resolve_methods(
             if not chosen:
                 kind = f"{mode} " if mode else ""
                 raise ConfigError(f"method {name!r} needs --checkpoint with a trained {kind}{family} model")
+            used.update(chosen)
             for method, (_, model) in chosen.items():
                 label = f"{method}:{source}" if source else method
                 out[label] = functools.partial(LearnedTracker, model, label, depth_from=source or "model")
@@ -124,6 +126,13 @@ def resolve_methods(
             learned = [f"{f}{':' + src if src else ''}" for f in LEARNED.values() for src in ("", *SENSOR_3D)]
             known = ", ".join([*BASELINES, *learned])
             raise ConfigError(f"unknown method {name!r}; available: {known}")
+    unused = [(path, name) for name, (path, _) in models.items() if name not in used and not ablation]
+    if unused:
+        path, name = unused[0]
+        family = name.split("+")[0]
+        raise ConfigError(
+            f"--checkpoint {path}: no method runs it (a {name} model); add {family} to --methods"
+        )
     return out
 
 
