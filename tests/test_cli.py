@@ -53,6 +53,12 @@ def test_generate_render_preview(tmp_path, capsys):
     png = tmp_path / "sheet.png"
     assert main(["scene", "preview", str(spec_path), "--times", "2", "--out", str(png)]) == 0
     assert cv2.imread(str(png)).shape == (2 * 60, 3 * 80, 3)
+    capsys.readouterr()
+    assert main(["scene", "preview", str(spec_path), "--out", str(tmp_path / "sheet.jpg")]) == 2
+    assert "the contact sheet is a PNG" in capsys.readouterr().err
+    (tmp_path / "afile").write_text("")
+    assert main(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "afile" / "g.yaml")]) == 2
+    assert f"{tmp_path / 'afile'}: File exists" in capsys.readouterr().err
 
 
 def test_user_mjcf_gets_a_rig_and_lights(tmp_path):

@@ -9,6 +9,7 @@ import numpy as np
 
 from etsim.cli.arg_types import positive_int
 from etsim.config import dump_yaml
+from etsim.errors import EtsimError
 from etsim.files import write_text_atomic
 from etsim.render.stream import FrameStream
 from etsim.scene import build_scene
@@ -43,6 +44,8 @@ def run_generate(args: argparse.Namespace) -> None:
 
 def run_preview(args: argparse.Namespace) -> None:
     """Render the contact sheet and write it."""
+    if args.out.suffix.lower() != ".png":
+        raise EtsimError(f"--out {args.out}: the contact sheet is a PNG; name it .png")
     scene = build_scene(resolve_scene(args.scene))
     span = scene.trajectory.duration if np.isfinite(scene.trajectory.duration) else 10.0
     times = np.linspace(0.0, span, args.times, endpoint=False)
