@@ -17,7 +17,8 @@ key                space                meaning
                                         zeros at reset
 ``events_right``   Box(0, 1, (10,H,W))  the same for the right camera (stereo only)
 ``depth``          Box(0, 200, (H,W))   planar depth at ``t_k``, metres, float32 (mono+depth only): ground
-                                        truth through ``config.depth_noise``; 0: no reading, 200: nothing hit
+                                        truth through ``config.depth_noise``; 0: no reading, >= 199.8 (the
+                                        far plane, to depth-buffer precision): nothing hit
 ``ref_gray``       Box(0, 1, (H,W))     linear gray of the left camera at reset, the same all episode
 =================  ===================  ======================================================================
 
