@@ -20,16 +20,23 @@ stops.
 
 A feature is sent as valid at its group's first step (the query itself, 3D from the depth map or the
 stereo match) and at the steps where one of its group's windows ends (:attr:`LearnedTracker.fresh`): the
-model's own estimates. Beside other groups, a group sends only the window ends they share (not its
-queries' step, nor its warm-up windows'): the VO fits each step's features against its keyframe's, and a
-step of one group's features alone fails against a keyframe of another's, becomes the reference at the
-predicted pose, and the groups then fail in turn. In `office` (6 closed-loop episodes of 4 s, stride 3)
-groups out of phase fitted 50 of about 118 sending steps, with 600 of the 960 steps predicted in gaps
-of up to 93 steps; in phase, 42 of 56 and 400 steps, and with re-detection at 0.75
-(:data:`DEFAULT_REDETECT_BELOW`) 51 of 56 and 130 steps. Between them the tracker holds extrapolations,
-``w/2`` steps of motion ahead of the evidence, and until the first refinement only the queries'
-positions, which would tell the VO that nothing moved; the VO predicts those steps and fits the next
-window's estimates against its keyframe.
+model's own estimates. Beside other groups, a group sends its windows' ends only where they share them
+(not its warm-up windows'): the VO fits each step's features against its keyframe's, and a step of one
+group's refined features alone fails against a keyframe of another's, becomes the reference at the
+predicted pose, and the groups then fail in turn. A new group's queries (those it detected, not those it
+took over) are sent at its first step, one tracker step after a shared window end, alone: they share no
+id with the VO's keyframe, which takes them in at the predicted pose
+(:class:`~etsim.vo.odometry.FeatureOdometry`), so the next shared end fits the old and the new features
+together. Before, they went unsent, and in `office` the first re-detection's next shared end held 3-4
+features the keyframe knew among 25: its fit failed in every episode, and the 24 steps of prediction it
+put into the pose were most of the drift that features as exact as the oracle's, sent as the agent sends
+them, still made (0.97 % over 12 logged episodes; 0.27 % with the queries in the keyframe). In
+`office` (6 closed-loop episodes of 4 s, stride 3) groups out of phase fitted 50 of about 118 sending
+steps, with 600 of the 960 steps predicted in gaps of up to 93 steps; in phase, 42 of 56 and 400
+steps, and with re-detection at 0.75 (:data:`DEFAULT_REDETECT_BELOW`) 51 of 56 and 130 steps. Between
+them the tracker holds extrapolations, ``w/2`` steps of motion ahead of the evidence, and until the
+first refinement only the queries' positions, which would tell the VO that nothing moved; the VO
+predicts those steps and fits the next window's estimates against its keyframe.
 In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
 features were 8 px from the truth (median first-sight error), the refined ones' 2 px. A mono+depth
 feature's depth is the step's depth map at the refined pixel and a stereo feature's the NCC match of the
@@ -186,6 +193,8 @@ class _Group:
     alive: np.ndarray  # (n,) bool
     state: TrackStep
     steps: int = 0
+    #: Ids from this one on were detected for this group; lower ones it took over from a stopped group.
+    new_from: int = 0
     #: At the last window end all groups shared: the alive ids, their positions and the env step.
     mark: tuple[np.ndarray, np.ndarray, int] | None = None
 
@@ -434,12 +443,16 @@ class ETraMambaAgent(Agent):
         depth: np.ndarray | None,
         events: np.ndarray,
         right: np.ndarray | None,
+        new_from: int = 0,
     ) -> None:
-        """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference."""
+        """A new group tracking ``xy`` (ids ``ids``) from now, with ``ref`` as its model reference.
+
+        ``new_from``: the ids from this one on were detected now (0: all); lower ones were taken over.
+        """
         source = "model" if self.depth_from == "model" else "match" if self._stereo else "map"
         tracker = LearnedTracker(self._net, device=self.device, depth_from=source, pool=self._blocks)
         state = tracker.init(xy, ref, self._t, self._sensor, depth=depth, events=events, events_right=right)
-        group = _Group(tracker, ids, np.ones(len(ids), bool), state)
+        group = _Group(tracker, ids, np.ones(len(ids), bool), state, new_from=new_from)
         group.alive &= self._kept(group)
         self._groups.append(group)
 
@@ -471,12 +484,13 @@ class ETraMambaAgent(Agent):
         if not len(new):
             return
         xy, ids = new, self._new_ids(len(new))
+        new_from = int(ids[0])
         while len(self._groups) >= self.max_groups:
             smallest = min(range(len(self._groups)), key=lambda i: int(self._groups[i].alive.sum()))
             g = self._groups[smallest]
             self._drop([g])
             xy, ids = np.concatenate([g.state.xy[g.alive], xy]), np.concatenate([g.ids[g.alive], ids])
-        self._start(xy, gray, ids, depth, events, right)
+        self._start(xy, gray, ids, depth, events, right, new_from)
         self.redetections += 1
 
     def _action(self, tracked: bool = True) -> dict[str, np.ndarray]:
@@ -493,7 +507,11 @@ class ETraMambaAgent(Agent):
             beat = self._window_end(g)
             own = beat or (solo and (g.steps == 0 or g.tracker.fresh))
             sendable = tracked and (own or (self.send_extrapolated and g.refined))
-            valid.append(np.full(int(g.alive.sum()), sendable) & self._usable(g.state)[g.alive])
+            queries = tracked and g.steps == 0 and not solo  # a new group's detections, beside others
+            valid.append(
+                (np.full(int(g.alive.sum()), sendable) | (queries & (g.ids[g.alive] >= g.new_from)))
+                & self._usable(g.state)[g.alive]
+            )
         return features_action(
             np.concatenate(ids), np.concatenate(xyz), np.concatenate(valid), self.max_features
         )

@@ -255,8 +255,9 @@ def half_of_id_1s_group_lost_at_step_2(monkeypatch):
 def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoints):
     """Half the first group is lost at its first refinement (step 2; window 6, window stride 3): the new group
     starts at step 3, a whole window stride after the first group's start, not at once, so both groups'
-    windows end at steps 5, 8 and 11, each of which sends both groups' features; the new group's
-    queries' step sends nothing, which would leave the VO a step of new ids only."""
+    windows end at steps 5, 8 and 11, each of which sends both groups' features; at step 3 the new group
+    sends its queries alone (exact: the detections and the depth map), which the VO takes into its
+    reference at the predicted pose (``FeatureOdometry``), and the first group, between windows, nothing."""
     agent = _agent(checkpoints["mono_depth"], n_queries=16, redetect_below=0.75)
     alive, act = [], agent.act
 
@@ -270,7 +271,8 @@ def test_groups_end_their_windows_on_the_same_steps_and_send_only_there(checkpoi
     assert agent.redetections == 1
     assert [len(groups) for groups in alive] == [1, 1, 1] + [2] * 9
     assert [len(ids) for ids in per_step[:3]] == [16, 0, 8]
-    assert [k for k, ids in enumerate(per_step) if ids and k >= 3] == [5, 8, 11]
+    assert [k for k, ids in enumerate(per_step) if ids and k >= 3] == [3, 5, 8, 11]
+    assert per_step[3] == alive[3][1] and min(alive[3][1]) > max(alive[3][0])  # the new queries alone
     assert all(per_step[k] == set().union(*alive[k]) for k in (5, 8, 11))
 
 
@@ -476,6 +478,26 @@ def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):
     assert "--agents: agent 'oracle:x': the oracle's noise must be a number" in capsys.readouterr().err
     assert main(["eval", "vo", "--agents", "oracle,oracle", "--out", "unused"]) == 2
     assert "--agents: an agent is named twice in 'oracle,oracle'" in capsys.readouterr().err
+
+
+def test_eval_vo_refuses_bad_runs_before_any_episode(checkpoints, tmp_path, capsys):
+    """Scenes that share a folder name, a bad scene after a good one, a checkpoint of the other mode and a
+    pose-action config are refused before anything runs, so no finished episode's results are lost."""
+    base = ["eval", "vo", "--seconds", "0.05", "--width", "32", "--height", "24", "--no-recording"]
+    cases = {
+        ("--agents", "oracle", "--scenes", "office,scenes/office.yaml"): "'office' twice",
+        ("--agents", "oracle", "--scenes", "office,offfice"): "scene 'offfice': not a .yaml or .xml file",
+        ("--agents", "oracle,etramamba", "--checkpoint", str(checkpoints["stereo"])): "a stereo model cannot "
+        "drive the mono+depth env (no --stereo)",
+    }
+    pose = tmp_path / "pose.yaml"
+    pose.write_text("action_mode: pose\n")
+    cases[("--agents", "oracle", "--config", str(pose))] = "action_mode 'pose'; the agents of eval vo send"
+    for options, message in cases.items():
+        out = tmp_path / "run"
+        assert main([*base, *options, "--out", str(out)]) == 2
+        assert message in capsys.readouterr().err
+        assert not out.exists()
 
 
 def test_a_noisy_oracle_is_a_row_of_its_own_and_drifts(tmp_path):

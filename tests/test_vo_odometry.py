@@ -218,7 +218,7 @@ def test_too_few_features_keeps_constant_velocity():
     again = vo.update(*_observe(rng, X, gt[3]))
     assert again.ok and again.n_inliers >= 30
     np.testing.assert_allclose(again.T_wc, gt[3], atol=1e-9)
-    # a step whose features share no id with the reference fails and becomes the reference
+    # a step whose features share no id with the reference fails; they join it at the predicted pose
     ids, xyz, valid = _observe(rng, X, gt[4])
     lost = vo.update(ids + 10**6, xyz, valid)  # renamed: all new features
     assert not lost.ok and lost.n_common == 0
@@ -227,6 +227,50 @@ def test_too_few_features_keeps_constant_velocity():
     assert back.ok and back.n_inliers >= 30
     relative = invert_pose(lost.T_wc) @ back.T_wc
     np.testing.assert_allclose(relative, np.eye(4), atol=1e-12)
+
+
+def test_new_features_alone_join_the_reference_and_its_own_still_fit():
+    """A step of only new ids (a tracker's fresh queries, sent alone) is predicted and its features are
+    placed into the reference there; the reference keeps its own, so a later step of the old ids alone is
+    fitted against them exactly, and one of both is fitted on both."""
+    rng = np.random.default_rng(4)
+    X = _room_points(rng, 3000)
+    gt = _camera_path(5)
+    vo = FeatureOdometry(gt[0], OdometryConfig(), seed=0)
+    vo.update(*_observe(rng, X, gt[0]))
+    assert vo.update(*_observe(rng, X, gt[1])).ok
+    own = vo.state.key_ids.copy()
+    ids, xyz, valid = _observe(rng, X, gt[2])
+    new = vo.update(ids + 10**6, xyz, valid)
+    predicted = gt[1] @ invert_pose(gt[0]) @ gt[1]  # one step of the fitted motion
+    assert not new.ok and new.n_common == 0
+    np.testing.assert_allclose(new.T_wc, predicted, atol=1e-12)
+    key = vo.state.key_ids
+    assert (
+        np.isin(own, key).all()
+        and np.isin(ids[valid] + 10**6, key).all()
+        and key.size == own.size + valid.sum()
+    )
+    assert np.all(np.diff(key) > 0)
+    # the new features sit where the predicted pose put them, in the reference's frame
+    placed = vo.state.key_xyz[np.isin(key, ids[valid] + 10**6)]
+    order = np.argsort(ids[valid])
+    expected = transform_points(invert_pose(gt[0]) @ predicted, xyz[valid][order])
+    np.testing.assert_allclose(placed, expected, atol=1e-12)
+    saved = vo.state  # frozen: the same reference for both probes below
+    old_only = vo.update(*_observe(rng, X, gt[3]))
+    assert old_only.ok and old_only.n_common >= 30
+    np.testing.assert_allclose(old_only.T_wc, gt[3], atol=1e-9)
+    vo.state = saved
+    i_old, xyz_old, v_old = _observe(rng, X, gt[3])
+    i_new, xyz_new, v_new = _observe(rng, X, gt[3])
+    both = vo.update(
+        np.concatenate([i_old[v_old], i_new[v_new] + 10**6]),
+        np.concatenate([xyz_old[v_old], xyz_new[v_new]]),
+        np.ones(v_old.sum() + v_new.sum(), bool),
+    )
+    n_own, n_new = np.isin(i_old[v_old], own).sum(), np.isin(i_new[v_new], ids[valid]).sum()
+    assert both.ok and n_own >= 30 and n_new >= 30 and both.n_common == n_own + n_new
 
 
 def test_poses_stay_rigid_through_long_fallback_runs():

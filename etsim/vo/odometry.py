@@ -140,7 +140,11 @@ class FeatureOdometry:
     reports ok=False and makes this step the reference, unless the step had
     no valid feature at all: then the reference stays, so that the next step with features is fitted
     against it (a tracker that skips steps, or one that sends nothing until its first refinement, costs
-    only the prediction of those steps). Updates are assumed equally spaced in time (one tracking step).
+    only the prediction of those steps), or none in common with the reference: then the reference stays
+    and takes them in, placed at the predicted pose, so that the next fit has both its own features and
+    these (a tracker's new queries, sent alone at the step they start, reach the reference with one
+    prediction's error instead of becoming the reference alone, which the next step's older features
+    would then fail against). Updates are assumed equally spaced in time (one tracking step).
     """
 
     def __init__(
@@ -176,6 +180,16 @@ class FeatureOdometry:
             self.state = replace(s, T_wc=T_wc, key_age=s.key_age + 1, fits=fits)
             return OdometryStep(T_wc.copy(), 0, 0, False)
         _, i_key, i_cur = np.intersect1d(s.key_ids, cur_ids, assume_unique=True, return_indices=True)
+        if i_cur.size == 0:  # only new features: predict, and place them into the reference there
+            T_wc = _rigid(s.T_wc @ s.T_prev_cur)
+            T_key_cur = invert_pose(s.key_T_wc) @ T_wc
+            key_ids = np.concatenate([s.key_ids, cur_ids])
+            key_xyz = np.concatenate([s.key_xyz, cur_xyz @ T_key_cur[:3, :3].T + T_key_cur[:3, 3]])
+            order = np.argsort(key_ids, kind="stable")
+            self.state = replace(
+                s, T_wc=T_wc, key_ids=key_ids[order], key_xyz=key_xyz[order], key_age=s.key_age + 1, fits=fits
+            )
+            return OdometryStep(T_wc.copy(), 0, 0, False)
         fit = ransac_rigid(
             cur_xyz[i_cur], s.key_xyz[i_key], self.rng, cfg.threshold_m, cfg.iterations, cfg.min_inliers
         )
