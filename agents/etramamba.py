@@ -28,7 +28,7 @@ took over) are sent at its first step, one tracker step after a shared window en
 id with the VO's keyframe, which takes them in at the predicted pose
 (:class:`~etsim.vo.odometry.FeatureOdometry`), so the next shared end fits the old and the new features
 together. Before, they went unsent, and in `office` the first re-detection's next shared end held 3-4
-features the keyframe knew among 25: its fit failed in every episode, and the 24 steps of prediction it
+features the keyframe knew among 25: its fit failed in 11 of 12 episodes, and the 24 steps of prediction it
 put into the pose were most of the drift that features as exact as the oracle's, sent as the agent sends
 them, still made (0.97 % over 12 logged episodes; 0.27 % with the queries in the keyframe). In
 `office` (6 closed-loop episodes of 4 s, stride 3) groups out of phase fitted 50 of about 118 sending
