@@ -10,8 +10,10 @@ from conftest import ROOM_OBJECTS, keyframe_scene
 
 from etsim.cli.main import main
 from etsim.config import dump_yaml
+from etsim.events import from_frames
 from etsim.events.config import load_event_config
 from etsim.events.events_file import EventFile
+from etsim.events.pixel_model import EventSimulator
 from etsim.events.simulate import SimulateJob, simulate
 from etsim.render.flow import max_image_speed
 from etsim.render.stream import FrameStream
@@ -156,6 +158,23 @@ def test_killed_simulate_is_absent_then_resumes_to_identical_files(tmp_path, mon
             np.testing.assert_array_equal(fa[name][:], fb[name][:])
 
 
+def _events_killed_at_frame_20(monkeypatch, frames, cfg, out) -> None:
+    """``events_from_frames`` (checkpoints every 8 frames) killed at the pixel model's 20th step."""
+    calls = {"n": 0}
+    original = EventSimulator.step
+
+    def dying(self, gray, t):
+        calls["n"] += 1
+        if calls["n"] == 20:
+            raise KeyboardInterrupt
+        return original(self, gray, t)
+
+    monkeypatch.setattr(EventSimulator, "step", dying)
+    with pytest.raises(KeyboardInterrupt):
+        from_frames.events_from_frames(frames, cfg, 0, out, checkpoint_frames=8)
+    monkeypatch.setattr(EventSimulator, "step", original)
+
+
 def test_events_command_from_frames_and_resume(tmp_path, capsys, monkeypatch):
     spec_path = tmp_path / "scene.yaml"
     spec_path.write_text(dump_yaml(small("room", mode="stereo")))
@@ -169,25 +188,10 @@ def test_events_command_from_frames_and_resume(tmp_path, capsys, monkeypatch):
     whole = read_events(out)
     assert len(whole) > 100 and len(read_events(tmp_path / "ev" / "events_right.h5")) > 100
 
-    from etsim.events import from_frames
-    from etsim.events.pixel_model import EventSimulator
-
-    calls = {"n": 0}
-    original = EventSimulator.step
-
-    def dying(self, gray, t):
-        calls["n"] += 1
-        if calls["n"] == 20:
-            raise KeyboardInterrupt
-        return original(self, gray, t)
-
-    monkeypatch.setattr(EventSimulator, "step", dying)
     again = tmp_path / "again" / "events.h5"
     cfg = load_event_config("noisy")
-    with pytest.raises(KeyboardInterrupt):
-        from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, again, checkpoint_frames=8)
+    _events_killed_at_frame_20(monkeypatch, tmp_path / "frames.h5", cfg, again)
     assert not again.exists()
-    monkeypatch.setattr(EventSimulator, "step", original)
     from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, again, checkpoint_frames=8)
     assert read_events(again).tobytes() == whole.tobytes()
 
@@ -195,27 +199,12 @@ def test_events_command_from_frames_and_resume(tmp_path, capsys, monkeypatch):
 def test_events_of_re_rendered_frames_do_not_resume_the_old_partial(tmp_path, monkeypatch):
     """A run killed on one frames.h5, then the frames rendered anew (another seed) at the same path: the
     rerun starts afresh and equals a fresh run on the new frames, not a mix of both."""
-    from etsim.events import from_frames
-    from etsim.events.pixel_model import EventSimulator
-
     spec_path = tmp_path / "scene.yaml"
     spec_path.write_text(dump_yaml(small("room")))
     render = ["render", str(spec_path), "--seconds", "0.03", "--rate", "1000", "--out", str(tmp_path)]
     assert main(render) == 0
     cfg, out = load_event_config("default"), tmp_path / "ev" / "events.h5"
-    original = EventSimulator.step
-    calls = {"n": 0}
-
-    def dying(self, gray, t):
-        calls["n"] += 1
-        if calls["n"] == 20:
-            raise KeyboardInterrupt
-        return original(self, gray, t)
-
-    monkeypatch.setattr(EventSimulator, "step", dying)
-    with pytest.raises(KeyboardInterrupt):
-        from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, out, checkpoint_frames=8)
-    monkeypatch.setattr(EventSimulator, "step", original)
+    _events_killed_at_frame_20(monkeypatch, tmp_path / "frames.h5", cfg, out)
     assert main([*render, "--seed", "5"]) == 0
     from_frames.events_from_frames(tmp_path / "frames.h5", cfg, 0, out, checkpoint_frames=8)
     fresh = tmp_path / "fresh" / "events.h5"

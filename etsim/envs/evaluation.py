@@ -363,8 +363,7 @@ def evaluate_vo(
     twice = sorted({stem for stem in stems if stems.count(stem) > 1})
     if twice:
         raise EtsimError(f"scenes {list(scenes)}: {twice[0]!r} twice; its episodes would share folders")
-    for scene in scenes:  # a bad scene fails before the others have run, not after
-        resolve_scene(scene)
+    specs = [resolve_scene(scene) for scene in scenes]  # a bad scene fails before the others have run
     cfg = load_env_config(config).model_copy(update={"episode_seconds": float(seconds)})
     cfg = load_env_config(cfg.model_dump(mode="json"))  # validated again with the new length
     out = Path(out)
@@ -372,8 +371,8 @@ def evaluate_vo(
     rows: dict[str, list[dict[str, Any]]] = {name: [] for name in agents}
     total = len(agents) * len(scenes) * episodes * cfg.n_steps
     with tqdm(total=total, desc="eval vo", unit="step", disable=None) as bar:
-        for scene in scenes:
-            env = gym.make(env_id, scene=scene, config=cfg, render_mode="rgb_array")
+        for scene, spec in zip(scenes, specs, strict=True):
+            env = gym.make(env_id, scene=spec, config=cfg, render_mode="rgb_array")
             try:
                 for name, factory in agents.items():
                     agent = factory(env.unwrapped)
