@@ -47,6 +47,7 @@ import torch.nn.functional as F
 from machine import machine
 from torch.utils.flop_counter import FlopCounterMode
 
+from etsim.cli.arg_types import positive_int
 from etsim.files import write_text_atomic
 from etsim.models.config import PRESETS, ModelConfig, load_model_config
 from etsim.models.etramamba import ETraMamba, WindowInputs, count_parameters
@@ -467,7 +468,7 @@ def main() -> None:
     )
     parser.add_argument(
         "--iterations",
-        type=int,
+        type=positive_int,
         nargs="+",
         help="refinements K per window to time, each in the same run (default: each config's own)",
     )
@@ -480,8 +481,6 @@ def main() -> None:
     args.train_steps = args.train_steps or (2 if args.quick else 5)
     if any(w % 2 for w in args.windows or ()):
         parser.error("windows must be even (stride w/2)")
-    if any(k < 1 for k in args.iterations or ()):
-        parser.error("iterations must be at least 1")
     device = torch.device(args.device)
     if device.type == "cuda" and not torch.cuda.is_available():
         parser.error("--device cuda: CUDA is not available")
