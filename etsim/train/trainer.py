@@ -23,7 +23,7 @@ import torch
 import torch.distributed as dist
 from tqdm import tqdm
 
-from etsim.config import dump_yaml, validate
+from etsim.config import StrictModel, dump_yaml, validate
 from etsim.data.manifest import load_manifest
 from etsim.errors import EtsimError
 from etsim.files import write_text_atomic
@@ -158,10 +158,9 @@ def train(
     if state is not None:  # the model YAML is a path in the train config: it may have changed since
         saved = model_config_of(state, str(out / "last.pt"))
         if saved != model_cfg:
-            diff = [k for k in type(model_cfg).model_fields if getattr(saved, k) != getattr(model_cfg, k)]
             raise EtsimError(
                 f"{out / 'last.pt'}: was trained with a different model config ({cfg.model}: fields "
-                f"{', '.join(diff)}); cannot resume"
+                f"{', '.join(_changed_fields(saved, model_cfg))}); cannot resume"
             )
     root = Path(cfg.dataset)
     train_scenes, val_scenes = split_scenes(root, cfg.split, cfg.val_scenes)
@@ -364,6 +363,11 @@ def _initial_weights(path: Path, model: ETraMamba) -> dict:
     return weights
 
 
+def _changed_fields(saved: StrictModel, now: StrictModel) -> list[str]:
+    """The fields in which two configs of one model class differ, in declaration order."""
+    return [k for k in type(now).model_fields if getattr(saved, k) != getattr(now, k)]
+
+
 #: What ``last.pt`` holds beside the model and its config (``payload()`` in :func:`train`).
 _STATE_KEYS = ("train_config", "optimizer", "scheduler", "step", "history", "best_val_epe_px", "epoch_losses")
 
@@ -381,9 +385,9 @@ def _load_state(out: Path, cfg: TrainConfig) -> dict:
         )
     saved = validate(TrainConfig, state.get("train_config"), f"{path}: train_config")
     if saved != cfg:
-        diff = [k for k in type(cfg).model_fields if getattr(saved, k) != getattr(cfg, k)]
         raise EtsimError(
-            f"{path}: was trained with a different config (fields {', '.join(diff)}); cannot resume"
+            f"{path}: was trained with a different config (fields {', '.join(_changed_fields(saved, cfg))}); "
+            "cannot resume"
         )
     return state
 
