@@ -128,12 +128,14 @@ def test_bad_actions_give_clear_errors_or_the_documented_fallback():
     nan["points"][np.flatnonzero(good["valid"])[0]] = np.nan
     dup = {**good, "ids": np.where(good["valid"].astype(bool), 7, good["ids"])}
     far = {**good, "points": good["points"].astype(np.float64) * 1e200}  # once an SVD failure in the fit
+    huge = {**good, "ids": np.where(good["valid"].astype(bool), 2**63 + 5, 0).astype(np.uint64)}  # > int64
     cases = [
         (nan, r"action\['points'\]\[\d+\].*NaN"),
         (far, r"action\['points'\]\[\d+\].*outside the action space's \+-200 m"),
         ({**good, "points": good["points"][:, :2]}, r"action\['points'\]: expected shape \(64, 3\)"),
         ({**good, "ids": good["ids"][:10]}, r"action\['ids'\]: expected shape"),
         (dup, r"action\['ids'\]: id 7 appears"),
+        (huge, r"action\['ids'\]\[\d+\] = 9223372036854775813: valid ids must be in \[0, 2147483647\]"),
         ({**good, "valid": np.full(m, 2)}, r"action\['valid'\]"),
         ({"ids": good["ids"], "points": good["points"]}, "expected a dict with keys"),
         ({**good, "ids": good["ids"].astype(np.float32)}, r"action\['ids'\]: expected integers"),

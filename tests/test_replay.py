@@ -89,6 +89,8 @@ def test_the_command_writes_its_table_and_names_what_it_cannot_replay(run, tmp_p
     assert f"{empty}: no <agent>/<episode>/episode.npz" in capsys.readouterr().err
     assert main(["eval", "replay", str(empty)]) == 2
     assert f"{empty / 'results.json'}: no env config to replay" in capsys.readouterr().err
+    assert main(["eval", "replay", str(tmp_path / "missing")]) == 2
+    assert f"{tmp_path / 'missing'}: no such folder" in capsys.readouterr().err
 
 
 def test_only_the_episodes_the_run_lists_are_replayed(run, tmp_path):

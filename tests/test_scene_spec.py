@@ -84,3 +84,27 @@ def test_randomize_keeps_layout_and_changes_looks():
     assert [o.shape for o in a.objects] == [o.shape for o in base.objects]
     assert all(a.textures[k].seed != base.textures[k].seed for k in base.textures)
     assert a.lighting.lights[0].dir != base.lighting.lights[0].dir
+
+
+def test_path_geometry_errors_name_the_file_and_field(tmp_path, good):
+    positions = good["trajectory"]["positions"]
+    positions[1] = list(positions[0])
+    coincide = r"bad\.yaml: trajectory: positions\[0\] and positions\[1\] coincide"
+    with pytest.raises(ConfigError, match=coincide):
+        load_scene_file(_write(tmp_path, good))
+    scene = resolve_scene("objects")
+    moving = next(o for o in scene.objects if o.motion.kind == "path")
+    waypoints = [list(moving.motion.waypoints[0])] * len(moving.motion.waypoints)
+    broken = scene.model_copy(
+        update={
+            "objects": [
+                o.model_copy(update={"motion": o.motion.model_copy(update={"waypoints": waypoints})})
+                if o.name == moving.name
+                else o
+                for o in scene.objects
+            ]
+        }
+    )
+    named = rf"scene 'objects': objects\['{moving.name}'\]\.motion: .*coincide"
+    with pytest.raises(ConfigError, match=named):
+        build_scene(broken)

@@ -152,6 +152,9 @@ def test_killed_simulate_is_absent_then_resumes_to_identical_files(tmp_path, mon
     resumed = simulate(build_scene(spec), job, out, checkpoint_steps=4)
     if kill_share > 0.5:  # it went on from a checkpoint rather than starting over
         assert resumed.renders < whole.renders - 4
+        assert 0 < resumed.resumed_s < job.seconds  # what the summary's rates leave out
+    else:
+        assert resumed.resumed_s == whole.resumed_s == 0
     assert read_events(out / "events.h5").tobytes() == read_events(whole.paths[0]).tobytes()
     with h5py.File(out / "tracking.h5") as fa, h5py.File(whole.paths[-1]) as fb:
         for name in ("t", "T_wc", "depth"):
@@ -237,3 +240,10 @@ def test_bad_input_to_the_commands(tmp_path, capsys):
     with pytest.raises(SystemExit) as exited:  # argparse: usage and the error, status 2
         main(["render", "office", "--seconds", "0.01", "--seed", "-1", "--out", str(tmp_path)])
     assert exited.value.code == 2 and "argument --seed: must be >= 0, got -1" in capsys.readouterr().err
+    out = tmp_path / "zero_bound"
+    with pytest.raises(SystemExit) as exited:  # refused before any output is opened
+        main(["simulate", "office", "--seconds", "0.01", "--bound-px", "0", "--out", str(out)])
+    assert exited.value.code == 2 and "argument --bound-px: must be a finite number > 0, got 0" in (
+        capsys.readouterr().err
+    )
+    assert not out.exists()

@@ -11,6 +11,7 @@ import argparse
 from pathlib import Path
 
 from etsim.cli import eval_vo_cmd
+from etsim.cli.arg_types import positive_float
 from etsim.scene.library import DEFAULT_SCENE
 
 #: Sim seconds per agent: a few minutes on the 2-core CPU for the three agents.
@@ -24,7 +25,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help=f"closed-loop VO of E-TraMamba, KLT and the oracle in the default scene ({DEFAULT_SCENE})",
     )
     p.add_argument(
-        "--seconds", type=float, default=DEMO_SECONDS, help=f"sim seconds (default {DEMO_SECONDS})"
+        "--seconds", type=positive_float, default=DEMO_SECONDS, help=f"sim seconds (default {DEMO_SECONDS})"
     )
     p.add_argument(
         "--checkpoint", type=Path, help="E-TraMamba model (default: checkpoints/small_mono/model.pt)"

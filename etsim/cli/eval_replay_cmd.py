@@ -31,6 +31,8 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
 
 def run_replay(args: argparse.Namespace) -> dict[str, Any]:
     """Replay, write replay.json and table.md, print the table; return the results."""
+    if not args.run_dir.is_dir():
+        raise EtsimError(f"{args.run_dir}: no such folder (an `etsim eval vo --out` folder to replay)")
     odometry = load_env_config(args.config).odometry if args.config else _run_odometry(args.run_dir)
     results = replay_run(args.run_dir, odometry)
     results["odometry"] = odometry.model_dump(mode="json")

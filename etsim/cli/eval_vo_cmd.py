@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Any
 
 from agents import AGENT_NAMES, default_checkpoint, make_agent, parse_agent
-from etsim.cli.arg_types import non_negative_int, positive_float
+from etsim.cli.arg_types import non_negative_int, positive_float, positive_int
 from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
 from etsim.errors import EtsimError
@@ -49,9 +49,12 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     )
     v.add_argument("--scenes", default=DEFAULT_SCENE, help="comma-separated bundled names or scene files")
     v.add_argument(
-        "--episodes", type=int, default=1, help="episodes per scene and agent (seeds seed, seed+1, ...)"
+        "--episodes",
+        type=positive_int,
+        default=1,
+        help="episodes per scene and agent (seeds seed, seed+1, ...)",
     )
-    v.add_argument("--seconds", type=float, default=2.0, help="sim seconds per episode")
+    v.add_argument("--seconds", type=positive_float, default=2.0, help="sim seconds per episode")
     v.add_argument("--out", type=Path, required=True)
     v.add_argument(
         "--checkpoint", type=Path, help="E-TraMamba model (default: the shipped checkpoints/small_*/model.pt)"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from etsim.cli.arg_types import non_negative_int
+from etsim.cli.arg_types import non_negative_int, positive_float
 from etsim.config import dump_yaml
 from etsim.render.frames_file import FramesJob, write_frames
 from etsim.render.stream import FrameStream
@@ -18,8 +18,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register the ``render`` subcommand."""
     p = sub.add_parser("render", help="render a scene to DIR/frames.h5 (gray, metric depth, poses)")
     p.add_argument("scene", help="a bundled scene name, a scene .yaml, or an MJCF .xml")
-    p.add_argument("--seconds", type=float, required=True, help="sim seconds to render")
-    p.add_argument("--rate", type=float, default=1000.0, help="render rate in Hz of sim time (default 1000)")
+    p.add_argument("--seconds", type=positive_float, required=True, help="sim seconds to render")
+    p.add_argument(
+        "--rate", type=positive_float, default=1000.0, help="render rate in Hz of sim time (default 1000)"
+    )
     p.add_argument(
         "--seed",
         type=non_negative_int,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from etsim.cli.arg_types import non_negative_int
+from etsim.cli.arg_types import non_negative_int, positive_float
 from etsim.cli.render_cmd import scene_for
 from etsim.config import dump_yaml
 from etsim.events.config import load_event_config
@@ -19,7 +19,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "simulate", help="stream a scene to DIR/events.h5 (+ events_right.h5) and DIR/tracking.h5"
     )
     p.add_argument("scene", help="a bundled scene name, a scene .yaml, or an MJCF .xml")
-    p.add_argument("--seconds", type=float, required=True, help="sim seconds")
+    p.add_argument("--seconds", type=positive_float, required=True, help="sim seconds")
     p.add_argument(
         "--config", default="default", help="event preset (clean, default, noisy, train) or a YAML file"
     )
@@ -30,9 +30,13 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         default=None,
         help="domain-randomise textures, lights, motion with this seed",
     )
-    p.add_argument("--tracking-rate", type=float, default=240.0, help="Hz of poses and depth (default 240)")
-    p.add_argument("--bound-px", type=float, default=0.5, help="largest image motion between renders (px)")
-    p.add_argument("--max-rate", type=float, default=20000.0, help="render rate ceiling in Hz")
+    p.add_argument(
+        "--tracking-rate", type=positive_float, default=240.0, help="Hz of poses and depth (default 240)"
+    )
+    p.add_argument(
+        "--bound-px", type=positive_float, default=0.5, help="largest image motion between renders (px)"
+    )
+    p.add_argument("--max-rate", type=positive_float, default=20000.0, help="render rate ceiling in Hz")
     p.add_argument("--gray", action="store_true", help="also store gray images at the tracking rate")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.set_defaults(run=run)
@@ -56,7 +60,9 @@ def run(args: argparse.Namespace) -> None:
     report = simulate(build_scene(spec), job, args.out)
     for path in report.paths:
         print(f"wrote {path} ({path.stat().st_size / 1e6:.1f} MB)")
+    span = args.seconds - report.resumed_s  # what this run simulated
+    resumed = f"resumed at {report.resumed_s:.3f} s: " if report.resumed_s > 0 else ""
     print(
-        f"{report.renders} renders ({report.renders / args.seconds:.0f} Hz mean), {report.events} events, "
-        f"{report.wall_s:.1f} s wall ({report.wall_s / args.seconds:.1f} s per sim second)"
+        f"{resumed}{report.renders} renders ({report.renders / span:.0f} Hz mean), {report.events} events, "
+        f"{report.wall_s:.1f} s wall ({report.wall_s / span:.1f} s per sim second)"
     )

@@ -12,8 +12,8 @@ quaternion is normalised, so any non-zero one is accepted).
 What is checked, and what happens (:class:`ActionError` is a ``ValueError`` naming the field):
 
 - not a dict with exactly these keys, a wrong shape, non-integer ids, valid values other than 0/1,
-  negative ids, NaN/inf in a valid point or a coordinate beyond ``MAX_POINT_M``, an id repeated among
-  valid slots, a NaN/inf or zero-norm pose:
+  valid ids outside ``[0, MAX_ID]``, NaN/inf in a valid point or a coordinate beyond ``MAX_POINT_M``,
+  an id repeated among valid slots, a NaN/inf or zero-norm pose:
   :class:`ActionError`;
 - whatever an invalid slot holds (NaN included) is ignored;
 - no valid features, or too few consistent ones: not an error; the odometry repeats its last motion
@@ -104,10 +104,11 @@ def check_features(action: object, max_features: int) -> Features:
     ):
         raise ActionError(f"action['valid']: expected 0 or 1 per slot, got {np.unique(valid)[:5].tolist()}")
     valid = valid.astype(bool)
+    out_of_range = np.flatnonzero(valid & ((ids < 0) | (ids > MAX_ID)))  # compared before the int64 cast
+    if out_of_range.size:
+        i = out_of_range[0]
+        raise ActionError(f"action['ids'][{i}] = {ids[i]}: valid ids must be in [0, {MAX_ID}]")
     ids = ids.astype(np.int64)
-    neg = np.flatnonzero(valid & (ids < 0))
-    if neg.size:
-        raise ActionError(f"action['ids'][{neg[0]}] = {ids[neg[0]]}: valid ids must be >= 0")
     points = points.astype(np.float64)
     bad = np.flatnonzero(valid & ~np.isfinite(points).all(axis=1))
     if bad.size:

@@ -73,6 +73,8 @@ class SimulateReport:
     renders: int = 0
     events: int = 0
     wall_s: float = 0.0
+    #: Sim time this run resumed from (0 for a fresh run): the counts and the wall time cover the rest.
+    resumed_s: float = 0.0
 
 
 def camera_seeds(seed: int, n: int) -> list[int]:
@@ -104,6 +106,7 @@ def simulate(
             t, k, ckpt = 0.0, 0, 0
         else:
             t, k, ckpt = _restore(resume, stream, sensors, writers, tracking)
+            report.resumed_s = t
         try:
             _run(stream, sensors, writers, tracking, job, steps, t, k, ckpt, checkpoint_steps, report)
         except BaseException:

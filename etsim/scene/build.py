@@ -164,17 +164,39 @@ def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> Traject
     )
     body.mass = 1.0
     body.inertia = (1.0, 1.0, 1.0)
+    return _object_path(obj)
+
+
+def _object_path(obj: ObjectSpec) -> SpinPathTrajectory | None:
+    """The path of an object that moves on one (``PathMotion``), else None; errors name the object."""
+    motion = obj.motion
     if not isinstance(motion, PathMotion):
         return None
-    traj = SpinPathTrajectory(
-        np.asarray(motion.waypoints),
-        axis=np.asarray(motion.spin_axis),
-        spin_rate=np.radians(motion.spin_rate_deg_s),
-        initial_quat_wxyz=quat,
-        max_speed=motion.max_speed,
-        max_accel=motion.max_accel,
-    )
-    return traj
+    try:
+        return SpinPathTrajectory(
+            np.asarray(motion.waypoints),
+            axis=np.asarray(motion.spin_axis),
+            spin_rate=np.radians(motion.spin_rate_deg_s),
+            initial_quat_wxyz=_object_quat(obj),
+            max_speed=motion.max_speed,
+            max_accel=motion.max_accel,
+        )
+    except ConfigError as err:
+        raise ConfigError(f"objects[{obj.name!r}].motion: {err}") from None
+
+
+def check_paths(scene: SceneSpec) -> Trajectory:
+    """The rig's trajectory, once the rig's and every moving object's path are checked buildable.
+
+    The field checks of the spec cannot see a path's geometry (coincident waypoints, a target on the
+    camera, a look direction along ``up``); this builds the paths so that such an error names its field.
+    """
+    for obj in scene.objects:
+        _object_path(obj)
+    try:
+        return make_trajectory(scene.trajectory)
+    except ConfigError as err:
+        raise ConfigError(f"trajectory: {err}") from None
 
 
 def _add_lights(mj: mujoco.MjSpec, scene: SceneSpec) -> None:
@@ -235,6 +257,10 @@ def _base_spec(scene: SceneSpec) -> mujoco.MjSpec:
 
 def build_scene(scene: SceneSpec) -> BuiltScene:
     """Compile ``scene`` into a model with its rig, lights and moving bodies."""
+    try:
+        trajectory = check_paths(scene)
+    except ConfigError as err:
+        raise ConfigError(f"scene {scene.name!r}: {err}") from None
     mj = _base_spec(scene)
     mj.option.timestep = scene.physics.timestep
     mj.option.gravity = scene.physics.gravity
@@ -261,7 +287,7 @@ def build_scene(scene: SceneSpec) -> BuiltScene:
         model=model,
         rig_mocap_id=int(model.body(RIG_BODY).mocapid[0]),
         camera_ids=cam_ids,
-        trajectory=make_trajectory(scene.trajectory),
+        trajectory=trajectory,
         moving=moving_bodies,
         has_free_bodies=model.nv > 0,
         K=intrinsics_from_fovy(cam.fovy_deg, cam.width, cam.height),

@@ -10,6 +10,7 @@ import numpy as np
 from etsim.config import load_yaml_model
 from etsim.errors import ConfigError
 from etsim.resources import data_dir
+from etsim.scene.build import check_paths
 from etsim.scene.spec import LookAtTrajectorySpec, PhysicsSpec, SceneSpec
 
 DEFAULT_SCENE = "office"
@@ -24,6 +25,10 @@ def load_scene_file(path: str | Path) -> SceneSpec:
     """Load a scene YAML; an ``mjcf`` path in it is taken relative to the YAML's folder."""
     path = Path(path)
     spec = load_yaml_model(SceneSpec, path)
+    try:
+        check_paths(spec)
+    except ConfigError as err:
+        raise ConfigError(f"{path}: {err}") from None
     if spec.mjcf is not None and not Path(spec.mjcf).is_absolute():
         spec = spec.model_copy(update={"mjcf": str((path.parent / spec.mjcf).resolve())})
     return spec
