@@ -1,19 +1,29 @@
-# Stage 9 of the small mono model, shipped as checkpoints/small_mono: the stage-8 weights
-# (checkpoints/small_mono_stage8, from configs/train/small_mono_fast_long.yaml) trained 12 epochs more the
-# same way (every `medium` sequence as recorded and at twice its speed), the learning rate restarted at
-# 1e-4. Why: stage 8 took small's test FA_5px 0.605 -> 0.638 with the validation error still falling.
 model: small_mono_multiscale
-resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage8/model.pt
-unroll: true
-warmup: true
-unroll_steps: 24
-time_strides: [1, 2]
-epochs: 12
+split: train
+val_scenes: 3
+epochs: 6
 batch_size: 4
-lr: 1.0e-4
-lr_min: 1.0e-6
-weight_decay: 5.0e-4
+lr: 0.0001
+lr_min: 1.0e-06
+weight_decay: 0.0005
+grad_clip: 1.0
 points: 12
+init_noise_px: 1.0
+disparity_noise_px: 1.0
+flip: true
+flip_vertical: false
+disparity_shift_px: 0
+motion_loss_weight: 0.0
+transpose: false
+unroll: true
+unroll_steps: 48
+time_strides: [1, 2]
+warmup: true
+resample: true
+init_from: checkpoints/small_mono_stage9/model.pt
+seed: 0
+amp: auto
+device: auto
+workers: 0
 checkpoint_every: 5

@@ -17,7 +17,7 @@ unroll_steps: 24
 time_strides: [1, 2]
 warmup: true
 resample: true
-init_from: checkpoints/small_mono/model.pt
+init_from: checkpoints/small_mono_stage9/model.pt
 seed: 0
 amp: auto
 device: auto

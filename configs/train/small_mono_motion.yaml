@@ -1,4 +1,4 @@
-# Stage 10 probe of the small mono model: the stage-9 weights (checkpoints/small_mono) trained 12 epochs
+# Stage 10 probe of the small mono model: the stage-9 weights (checkpoints/small_mono_stage9) trained 12 epochs
 # more as stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate
 # restarted at 1e-4), with an L1 loss on each step's 2D motion beside the paper's terms. Why: stage 9
 # follows small steps short (small's test split: per-step gain 0.79-0.86 for steps under 1.5 px, KLT
@@ -8,7 +8,7 @@
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono/model.pt
+init_from: checkpoints/small_mono_stage9/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,4 +1,4 @@
-# Stage 10 of the small mono model: the stage-9 weights (checkpoints/small_mono) trained 12 epochs more as
+# Stage 10 of the small mono model: the stage-9 weights (checkpoints/small_mono_stage9) trained 12 epochs more as
 # stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate restarted at
 # 1e-4), with half the batches transposed (x and y swapped). Why: the generated scenes move the image
 # almost only sideways (small's training tracks: median 2.8 px per step along x, 0.4 along y), and on
@@ -8,7 +8,7 @@
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono/model.pt
+init_from: checkpoints/small_mono_stage9/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,4 +1,4 @@
-# Stage 10 of the small mono model: the stage-9 weights (checkpoints/small_mono) trained 10 epochs more as
+# Stage 10 of the small mono model: the stage-9 weights (checkpoints/small_mono_stage9) trained 10 epochs more as
 # stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate restarted at
 # 1e-4), with half the sequences upside down (flip_vertical). Why: only the horizontal flip made the data
 # symmetric, and on small's test split stage 9 drifts along its own -y (0.6 px by steps 4-12, 1.1 px by
@@ -8,7 +8,7 @@
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono/model.pt
+init_from: checkpoints/small_mono_stage9/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,5 +1,5 @@
 # Stereo stage 4: the small stereo model with the concat fusion (configs/model/small_stereo_concat.yaml)
-# started from the shipped mono+depth model's weights (stage 9, checkpoints/small_mono), which track 2D
+# started from the shipped mono+depth model's weights (stage 9, checkpoints/small_mono_stage9), which track 2D
 # far better than stereo's own stages 1-3 reached (validation 1.74 px against 10.27 px). Everything but
 # the disparity head carries over (etsim.train.transfer: the patch CNN without the depth channel, the
 # correlation MLP without the depth-motion column, the fusion with the right view's columns at zero, the
@@ -11,7 +11,7 @@
 model: small_stereo_concat
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono/model.pt
+init_from: checkpoints/small_mono_stage9/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,0 +1,19 @@
+# Stage 9 of the small mono model, shipped as checkpoints/small_mono: the stage-8 weights
+# (checkpoints/small_mono_stage8, from configs/train/small_mono_fast_long.yaml) trained 12 epochs more the
+# same way (every `medium` sequence as recorded and at twice its speed), the learning rate restarted at
+# 1e-4. Why: stage 8 took small's test FA_5px 0.605 -> 0.638 with the validation error still falling.
+model: small_mono_multiscale
+resample: true
+dataset: out/datasets/medium
+init_from: checkpoints/small_mono_stage8/model.pt
+unroll: true
+warmup: true
+unroll_steps: 24
+time_strides: [1, 2]
+epochs: 12
+batch_size: 4
+lr: 1.0e-4
+lr_min: 1.0e-6
+weight_decay: 5.0e-4
+points: 12
+checkpoint_every: 5
