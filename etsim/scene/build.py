@@ -140,8 +140,8 @@ def _add_materials(mj: mujoco.MjSpec, scene: SceneSpec) -> None:
         )
 
 
-def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> Trajectory | None:
-    """Add one object as its own body (static, mocap or free); return its trajectory if it moves on a path."""
+def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> None:
+    """Add one object as its own body: static, mocap (moved along its path) or free."""
     mesh = make_mesh(obj.shape, np.random.default_rng(obj.seed), obj.size)
     mat = scene.materials[obj.material]
     arrays = mujoco_mesh_arrays(mesh, mat.texture_size_m, smooth=obj.shape in SMOOTH_SHAPES)
@@ -158,13 +158,12 @@ def _add_object(mj: mujoco.MjSpec, scene: SceneSpec, obj: ObjectSpec) -> Traject
         )  # not the convex hull's (tori, extrusions)
         body.add_freejoint()
         geom.density = motion.density
-        return None
+        return
     body.explicitinertial = (
         True  # never simulated: no mesh-volume inertia (thin meshes would fail to compile)
     )
     body.mass = 1.0
     body.inertia = (1.0, 1.0, 1.0)
-    return _object_path(obj)
 
 
 def _object_path(obj: ObjectSpec) -> SpinPathTrajectory | None:
@@ -185,16 +184,15 @@ def _object_path(obj: ObjectSpec) -> SpinPathTrajectory | None:
         raise ConfigError(f"objects[{obj.name!r}].motion: {err}") from None
 
 
-def check_paths(scene: SceneSpec) -> Trajectory:
-    """The rig's trajectory, once the rig's and every moving object's path are checked buildable.
+def check_paths(scene: SceneSpec) -> tuple[Trajectory, dict[str, SpinPathTrajectory]]:
+    """The rig's trajectory and the paths of the objects that move on one, by name.
 
     The field checks of the spec cannot see a path's geometry (coincident waypoints, a target on the
-    camera, a look direction along ``up``); this builds the paths so that such an error names its field.
+    camera, a look direction along ``up``); building the paths finds it, and the error names the field.
     """
-    for obj in scene.objects:
-        _object_path(obj)
+    paths = {obj.name: path for obj in scene.objects if (path := _object_path(obj)) is not None}
     try:
-        return make_trajectory(scene.trajectory)
+        return make_trajectory(scene.trajectory), paths
     except ConfigError as err:
         raise ConfigError(f"trajectory: {err}") from None
 
@@ -258,7 +256,7 @@ def _base_spec(scene: SceneSpec) -> mujoco.MjSpec:
 def build_scene(scene: SceneSpec) -> BuiltScene:
     """Compile ``scene`` into a model with its rig, lights and moving bodies."""
     try:
-        trajectory = check_paths(scene)
+        trajectory, paths = check_paths(scene)
     except ConfigError as err:
         raise ConfigError(f"scene {scene.name!r}: {err}") from None
     mj = _base_spec(scene)
@@ -266,7 +264,8 @@ def build_scene(scene: SceneSpec) -> BuiltScene:
     mj.option.gravity = scene.physics.gravity
     _add_materials(mj, scene)
     _add_lights(mj, scene)
-    paths = {obj.name: traj for obj in scene.objects if (traj := _add_object(mj, scene, obj)) is not None}
+    for obj in scene.objects:
+        _add_object(mj, scene, obj)
     _add_rig(mj, scene)
     try:
         model = mj.compile()

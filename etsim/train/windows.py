@@ -22,7 +22,7 @@ directions seen. Two options, off by default, that the stage-10 runs tried and d
 generated scenes move the image almost only sideways (small's training tracks: median 2.8 px per step
 along x, 0.4 along y) and a model trained on them follows vertical motion a step late; ``flip_vertical``,
 in either mode, the whole window upside down, since only the horizontal flip made the data symmetric and
-the shipped mono model (stage 9) drifts along its own -y on small's test split (0.6 px by steps 4-12,
+the then shipped mono model (stage 9) drifts along its own -y on small's test split (0.6 px by steps 4-12,
 1.1 px by 13-99), whichever image axis it tracks. Stereo is neither flipped left-right nor transposed: a
 flipped rectified pair has its right camera on the left, a transposed one its baseline along the
 columns; upside down it stays rectified. A third, off by default, for stereo: ``disparity_shift_px``,
