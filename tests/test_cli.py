@@ -130,7 +130,7 @@ def test_bad_input_exits_2_with_a_named_error(tmp_path):
         capture_output=True,
         text=True,
     )
-    assert run.returncode == 2 and "seconds: must be positive" in run.stderr
+    assert run.returncode == 2 and "argument --seconds: must be a finite number > 0, got -1" in run.stderr
 
 
 def test_renders_headless_when_mujoco_was_imported_first():
