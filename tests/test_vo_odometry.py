@@ -273,6 +273,25 @@ def test_new_features_alone_join_the_reference_and_its_own_still_fit():
     assert both.ok and n_own >= 30 and n_new >= 30 and both.n_common == n_own + n_new
 
 
+def test_only_new_ids_every_step_grow_the_reference_for_keyframe_steps_at_most():
+    """An agent that never sends an id twice: each step joins the reference until it holds
+    ``keyframe_steps`` steps' worth, then that step's features become it (it used to grow all episode)."""
+    rng = np.random.default_rng(6)
+    X = _room_points(rng, 3000)
+    gt = _camera_path(130)
+    cfg = OdometryConfig(keyframe_steps=20)
+    vo = FeatureOdometry(gt[0], cfg, seed=0)
+    sizes, ages = [], []
+    for k in range(130):
+        ids, xyz, valid = _observe(rng, X, gt[k], n_slots=16)
+        step = vo.update(ids + k * 10**5, xyz, valid)  # ids never repeat
+        assert k == 0 or (not step.ok and step.n_common == 0)
+        sizes.append(vo.state.key_ids.size)
+        ages.append(vo.state.key_age)
+    assert max(ages) == cfg.keyframe_steps - 1 and ages.count(0) == 1 + (130 - 1) // cfg.keyframe_steps
+    assert max(sizes) == cfg.keyframe_steps * 16  # 16 valid slots per step: the bound is reached, not passed
+
+
 def test_poses_stay_rigid_through_long_fallback_runs():
     """Alternating good fits and constant-velocity steps must not let R drift off SO(3) (it used to grow ~3x
     per failed step after a good one, until the pose checks of the metrics rejected it)."""

@@ -144,7 +144,9 @@ class FeatureOdometry:
     and takes them in, placed at the predicted pose, so that the next fit has both its own features and
     these (a tracker's new queries, sent alone at the step they start, reach the reference with one
     prediction's error instead of becoming the reference alone, which the next step's older features
-    would then fail against). Updates are assumed equally spaced in time (one tracking step).
+    would then fail against), unless the reference would then hold more than ``keyframe_steps`` steps
+    of that many features: then they become it, so that an agent that never sends an id twice keeps a
+    bounded reference. Updates are assumed equally spaced in time (one tracking step).
     """
 
     def __init__(
@@ -182,6 +184,9 @@ class FeatureOdometry:
         _, i_key, i_cur = np.intersect1d(s.key_ids, cur_ids, assume_unique=True, return_indices=True)
         if i_cur.size == 0:  # only new features: predict, and place them into the reference there
             T_wc = _rigid(s.T_wc @ s.T_prev_cur)
+            if s.key_ids.size + cur_ids.size > cfg.keyframe_steps * cur_ids.size:  # full: they become it
+                self.state = OdometryState(T_wc, s.T_prev_cur, T_wc, cur_ids, cur_xyz, 0, fits)
+                return OdometryStep(T_wc.copy(), 0, 0, False)
             T_key_cur = invert_pose(s.key_T_wc) @ T_wc
             key_ids = np.concatenate([s.key_ids, cur_ids])
             key_xyz = np.concatenate([s.key_xyz, cur_xyz @ T_key_cur[:3, :3].T + T_key_cur[:3, 3]])
