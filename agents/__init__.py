@@ -6,7 +6,7 @@ import math
 from pathlib import Path
 
 from agents.base import Agent, features_action, run_episode
-from agents.etramamba import ETraMambaAgent, default_checkpoint
+from agents.etramamba import ETraMambaAgent, check_drives, default_checkpoint
 from agents.klt import KLTAgent
 from agents.oracle import OracleAgent
 from etsim.errors import EtsimError
@@ -52,6 +52,7 @@ __all__ = [
     "ETraMambaAgent",
     "KLTAgent",
     "OracleAgent",
+    "check_drives",
     "default_checkpoint",
     "features_action",
     "make_agent",

@@ -135,6 +135,12 @@ def default_checkpoint(stereo: bool) -> Path:
     return path
 
 
+def check_drives(path: Path | str, mode: str, stereo: bool) -> None:
+    """Refuse checkpoint ``path``, a ``mode`` model, for a stereo (or mono+depth) env, naming both."""
+    if (mode == "stereo") != stereo:
+        raise EtsimError(f"{path}: a {mode} model cannot drive a {'stereo' if stereo else 'mono+depth'} env")
+
+
 class EventImage:
     """Linear gray of the present from a gray frame and the events since: a high-pass complementary filter.
 
@@ -317,10 +323,7 @@ class ETraMambaAgent(Agent):
         if path not in self._models:
             self._models[path] = load_model(path, self.device)[0]
         model = self._models[path]
-        if model.cfg.stereo != stereo:
-            raise EtsimError(
-                f"{path}: a {model.cfg.mode} model cannot drive a {'stereo' if stereo else 'mono+depth'} env"
-            )
+        check_drives(path, model.cfg.mode, stereo)
         return model
 
     def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:

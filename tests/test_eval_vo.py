@@ -488,7 +488,7 @@ def test_eval_vo_refuses_bad_runs_before_any_episode(checkpoints, tmp_path, caps
         ("--agents", "oracle", "--scenes", "office,scenes/office.yaml"): "'office' twice",
         ("--agents", "oracle", "--scenes", "office,offfice"): "scene 'offfice': not a .yaml or .xml file",
         ("--agents", "oracle,etramamba", "--checkpoint", str(checkpoints["stereo"])): "a stereo model cannot "
-        "drive the mono+depth env (no --stereo)",
+        "drive a mono+depth env (no --stereo)",
     }
     pose = tmp_path / "pose.yaml"
     pose.write_text("action_mode: pose\n")

@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from agents import AGENT_NAMES, default_checkpoint, make_agent, parse_agent
+from agents import AGENT_NAMES, check_drives, default_checkpoint, make_agent, parse_agent
 from etsim.cli.arg_types import non_negative_int, positive_float, positive_int
 from etsim.envs.config import load_env_config
 from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
@@ -115,9 +115,10 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
         checkpoint = default_checkpoint(args.stereo)
     if "etramamba" in agents:  # the wrong kind fails now, not after the other agents have run
         mode = model_config_of(load_checkpoint(checkpoint), str(checkpoint)).mode
-        if (mode == "stereo") != args.stereo:
-            env = "the stereo env (--stereo)" if args.stereo else "the mono+depth env (no --stereo)"
-            raise EtsimError(f"--checkpoint {checkpoint}: a {mode} model cannot drive {env}")
+        try:
+            check_drives(checkpoint, mode, args.stereo)
+        except EtsimError as err:
+            raise EtsimError(f"--checkpoint {err} ({'--stereo' if args.stereo else 'no --stereo'})") from None
     config = load_env_config(args.config).model_dump(mode="json")
     if config["action_mode"] != "features":
         raise EtsimError(
