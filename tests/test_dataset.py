@@ -150,6 +150,24 @@ def test_stats_and_export(dataset, tmp_path, capsys):
     assert set(anno.files) == {"trajs_2d", "trajs_3d", "valids", "visibs", "intrinsics", "extrinsics"}
 
 
+def test_stats_table_shows_a_dash_for_a_split_without_sequences():
+    from collections import Counter
+
+    from etsim.data.inspect import SplitStats, format_stats
+
+    train = SplitStats(2, 4, Counter({30: 3, 12: 1}), 16.25, 3.5, (2.0, 4.5))
+    empty = SplitStats(0, 0, Counter(), float("nan"), float("nan"), (float("nan"), float("nan")))
+    rows = {
+        row.split(" | ")[0].strip("| "): row
+        for row in format_stats({"train": train, "test": empty}).split("\n")
+    }
+    assert "nan" not in "".join(rows.values())
+    assert rows["30-step sequences"].startswith("| 30-step sequences | 75 % | - |")
+    assert rows["12-step sequences"].startswith("| 12-step sequences | 25 % | - |")
+    assert rows["points per sequence"].startswith("| points per sequence | 16.2 | - |")
+    assert rows["depth range (m)"].startswith("| depth range (m) | 2.00-4.50 | - |")
+
+
 def test_ray_runs_the_same_task(dataset, tmp_path):
     pytest.importorskip("ray")
     import ray

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections import Counter
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -67,9 +68,13 @@ def dataset_stats(root: Path) -> dict[str, SplitStats]:
 
 
 def format_stats(stats: dict[str, SplitStats]) -> str:
-    """A table of our figures beside the paper's."""
+    """A table of our figures beside the paper's; a split without sequences shows ``-`` for its figures."""
     rows = ["| | train | test | paper (train / test) |", "|---|---|---|---|"]
     tr, te = stats["train"], stats["test"]
+
+    def cells(figure: Callable[[SplitStats], str]) -> str:
+        return " | ".join(figure(s) if s.sequences else "-" for s in (tr, te))
+
     rows.append(
         f"| scenes | {tr.scenes} | {te.scenes} | {PAPER['train']['scenes']} / {PAPER['test']['scenes']} |"
     )
@@ -78,17 +83,17 @@ def format_stats(stats: dict[str, SplitStats]) -> str:
         f"{PAPER['train']['sequences']} / {PAPER['test']['sequences']} |"
     )
     for length, pct in PAPER["lengths_pct"].items():
-        cells = [f"{100 * s.lengths[length] / max(s.sequences, 1):.0f} %" for s in (tr, te)]
-        rows.append(f"| {length}-step sequences | {cells[0]} | {cells[1]} | {pct} % |")
-    paper_points = PAPER["points_per_sequence"]
-    rows.append(f"| points per sequence | {tr.points_mean:.1f} | {te.points_mean:.1f} | {paper_points} |")
+        share = cells(lambda s, n=length: f"{100 * s.lengths[n] / s.sequences:.0f} %")
+        rows.append(f"| {length}-step sequences | {share} | {pct} % |")
+    points = cells(lambda s: f"{s.points_mean:.1f}")
+    rows.append(f"| points per sequence | {points} | {PAPER['points_per_sequence']} |")
     rows.append(
-        f"| displacement (px/step) | {tr.displacement_px:.2f} | {te.displacement_px:.2f} | "
+        f"| displacement (px/step) | {cells(lambda s: f'{s.displacement_px:.2f}')} | "
         f"{PAPER['displacement_px_per_frame']} |"
     )
-    rng = [f"{s.depth_range_m[0]:.2f}-{s.depth_range_m[1]:.2f}" for s in (tr, te)]
+    depth = cells(lambda s: f"{s.depth_range_m[0]:.2f}-{s.depth_range_m[1]:.2f}")
     paper = PAPER["depth_range_m"]
-    rows.append(f"| depth range (m) | {rng[0]} | {rng[1]} | {paper[0]}-{paper[1]} |")
+    rows.append(f"| depth range (m) | {depth} | {paper[0]}-{paper[1]} |")
     return "\n".join(rows)
 
 
