@@ -1,13 +1,19 @@
 """etsim: a simulation-in-the-loop testbed for event-camera 3D feature tracking and visual odometry.
 
 Importing it registers the Gymnasium environments ``etsim/EventVO-v0`` (mono+depth) and
-``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made. It also keeps
-freed memory in glibc's heap for reuse (:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
+``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made. It also caps
+torch's, oneDNN's and MKL's x86 kernels at AVX2, so seeded runs give the same numbers on other CPUs
+(:mod:`etsim.kernel_isa`; ``ETSIM_NATIVE_KERNELS=1`` skips it), and keeps freed memory in glibc's heap
+for reuse (:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
 """
 
-import gymnasium
+from etsim.kernel_isa import cap_kernel_isa
 
-from etsim.allocator import tune_malloc
+cap_kernel_isa()  # before anything runs a torch kernel
+
+import gymnasium  # noqa: E402
+
+from etsim.allocator import tune_malloc  # noqa: E402
 
 tune_malloc()
 

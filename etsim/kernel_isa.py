@@ -1,0 +1,48 @@
+"""x86 CPU kernels capped at AVX2 in this process, so a seeded run gives the same numbers on other CPUs.
+
+Torch's vectorised ATen kernels, oneDNN (the convolutions) and MKL (the matrix products) each pick a code
+path for the CPU they run on, and the paths round differently. The closed loop is chaotic, so a last-bit
+change in the tracker's output makes another episode: the README's demo episode (`office`, seed 0) had
+E-TraMamba drift 3.875 % on an AVX2-only AMD EPYC VM and 6.341 % on an AVX-512 one. With ATen and oneDNN
+capped at AVX2 there it is 3.875 % again, at 1 thread or 2; KLT and the oracle, which use neither, gave
+the same numbers on both. The cap cost 2-10 % of the shipped mono tracker's speed on the AVX-512 VM
+(4.49-4.69 against 3.95-4.27 ms per tracking step, alternating; `docs/tracker-latency-log.md`).
+MKL's path also depends on the vendor: ``MKL_ENABLE_INSTRUCTIONS`` caps it on Intel CPUs, but whether an
+Intel CPU then rounds as an AMD one does is not measured.
+
+``import etsim`` applies the cap (each variable only when it is not set already); ``ETSIM_NATIVE_KERNELS=1``
+leaves the libraries their own choice. Each library reads its variable at its first kernel, so torch must
+not have run one before ``import etsim``: :func:`cap_kernel_isa` warns when it has.
+"""
+
+from __future__ import annotations
+
+import os
+import platform
+import sys
+import warnings
+
+#: Environment variable that, set to 1, leaves every library its own choice of CPU kernels.
+ENV = "ETSIM_NATIVE_KERNELS"
+#: What each library reads, and the value that caps it at AVX2.
+CAPS = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}
+
+
+def cap_kernel_isa() -> dict[str, str]:
+    """Set each variable of :data:`CAPS` that is not set yet; the ones set. None off x86-64 or opted out."""
+    if os.environ.get(ENV, "0") == "1" or platform.machine().lower() not in ("x86_64", "amd64"):
+        return {}
+    added = {name: value for name, value in CAPS.items() if name not in os.environ}
+    os.environ.update(added)
+    torch = sys.modules.get("torch")
+    if "ATEN_CPU_CAPABILITY" in added and torch is not None:
+        native = torch.backends.cpu.get_cpu_capability()  # torch's choice, fixed at its first kernel
+        if native not in ("AVX2", "DEFAULT"):
+            warnings.warn(
+                f"torch ran CPU kernels before `import etsim` and chose {native}, not AVX2: seeded "
+                f"E-TraMamba runs may differ from other machines' (import etsim first, or set {ENV}=1 "
+                "to silence this)",
+                RuntimeWarning,
+                stacklevel=3,
+            )
+    return added

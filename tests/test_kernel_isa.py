@@ -1,0 +1,71 @@
+"""``import etsim`` caps torch's x86 kernels at AVX2 (in fresh processes: torch fixes its choice once)."""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import subprocess
+import sys
+
+import pytest
+
+from etsim import kernel_isa
+
+pytestmark = pytest.mark.skipif(
+    platform.machine().lower() not in ("x86_64", "amd64"), reason="the cap is for x86-64 kernels"
+)
+
+#: Prints torch's kernel choice and the capped variables as the process sees them.
+PROBE = (
+    "import json, os, warnings\n"
+    "warnings.simplefilter('error')\n"
+    "{first}\n"
+    "import etsim, torch\n"
+    "print(json.dumps({{'cpu': torch.backends.cpu.get_cpu_capability(),"
+    " 'env': {{k: os.environ.get(k) for k in {names!r}}}}}))\n"
+)
+
+
+def probe(first: str = "", **env: str) -> dict:
+    """Run :data:`PROBE` in a new interpreter with ``env`` added (none of the capped variables set)."""
+    clean = {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
+    code = PROBE.format(first=first, names=list(kernel_isa.CAPS))
+    out = subprocess.run(
+        [sys.executable, "-c", code], env=clean | env, capture_output=True, text=True, check=False
+    )
+    assert out.returncode == 0, out.stderr
+    return json.loads(out.stdout)
+
+
+def native() -> str:
+    """torch's own choice on this CPU."""
+    return probe(**{kernel_isa.ENV: "1"})["cpu"]
+
+
+def test_import_caps_every_library_at_avx2():
+    if native() == "DEFAULT":
+        pytest.skip("this CPU has no AVX2")
+    seen = probe()
+    assert seen["cpu"] == "AVX2"
+    assert seen["env"] == kernel_isa.CAPS
+
+
+def test_opt_out_and_a_users_own_setting_are_kept():
+    opted = probe(**{kernel_isa.ENV: "1"})
+    assert opted["env"] == dict.fromkeys(kernel_isa.CAPS)  # nothing set
+    own = probe(ATEN_CPU_CAPABILITY="default")
+    assert own["cpu"] == "DEFAULT"
+    assert own["env"] == kernel_isa.CAPS | {"ATEN_CPU_CAPABILITY": "default"}
+
+
+def test_torch_run_before_the_import_is_warned_about():
+    if native() in ("AVX2", "DEFAULT"):
+        pytest.skip("torch's own choice is AVX2 or less here, so nothing differs")
+    clean = {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
+    code = "import torch\ntorch.ones(3).sum()\nimport etsim\n"
+    out = subprocess.run(
+        [sys.executable, "-W", "error", "-c", code], env=clean, capture_output=True, text=True
+    )
+    assert out.returncode != 0
+    assert "torch ran CPU kernels before `import etsim`" in out.stderr
