@@ -19,7 +19,11 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("dataset", help="generate, describe and check EvD-style datasets")
     actions = p.add_subparsers(dest="action", required=True)
     g = actions.add_parser("generate", help="generate (or resume) a dataset from a config")
-    g.add_argument("--config", required=True, help="ci, small, medium, evd, or a dataset config .yaml")
+    g.add_argument(
+        "--config",
+        required=True,
+        help="ci, small, small_test, medium, medium2, evd, or a dataset config .yaml",
+    )
     g.add_argument("--out", type=Path, required=True, help="dataset folder")
     g.add_argument("--workers", type=int, default=1, help="scenes in parallel processes (default 1)")
     g.add_argument(

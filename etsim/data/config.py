@@ -63,5 +63,5 @@ class DatasetConfig(StrictModel):
 
 
 def load_dataset_config(ref: str | Path) -> DatasetConfig:
-    """A bundled dataset config name (``ci``, ``small``, ``medium``, ``evd``) or the path of a YAML file."""
+    """A bundled dataset config (ci, small, small_test, medium, medium2, evd) or a YAML file's path."""
     return load_preset(DatasetConfig, ref, "dataset")

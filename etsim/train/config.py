@@ -29,6 +29,7 @@ PRESETS = (
     "small_mono_whole",
     "small_mono_whole_long",
     "small_mono_single",
+    "small_mono_medium2",
     "small_stereo_fast",
     "small_stereo_from_mono",
     "small_stereo_long",
