@@ -20,19 +20,22 @@ pytestmark = pytest.mark.skipif(
 PROBE = (
     "import json, os, warnings\n"
     "warnings.simplefilter('error')\n"
-    "{first}\n"
     "import etsim, torch\n"
     "print(json.dumps({{'cpu': torch.backends.cpu.get_cpu_capability(),"
     " 'env': {{k: os.environ.get(k) for k in {names!r}}}}}))\n"
 )
 
 
-def probe(first: str = "", **env: str) -> dict:
+def clean_env() -> dict[str, str]:
+    """This process's environment without the capped variables or the opt-out (``import etsim`` set them)."""
+    return {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
+
+
+def probe(**env: str) -> dict:
     """Run :data:`PROBE` in a new interpreter with ``env`` added (none of the capped variables set)."""
-    clean = {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
-    code = PROBE.format(first=first, names=list(kernel_isa.CAPS))
+    code = PROBE.format(names=list(kernel_isa.CAPS))
     out = subprocess.run(
-        [sys.executable, "-c", code], env=clean | env, capture_output=True, text=True, check=False
+        [sys.executable, "-c", code], env=clean_env() | env, capture_output=True, text=True, check=False
     )
     assert out.returncode == 0, out.stderr
     return json.loads(out.stdout)
@@ -62,10 +65,9 @@ def test_opt_out_and_a_users_own_setting_are_kept():
 def test_torch_run_before_the_import_is_warned_about():
     if native() in ("AVX2", "DEFAULT"):
         pytest.skip("torch's own choice is AVX2 or less here, so nothing differs")
-    clean = {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
     code = "import torch\ntorch.ones(3).sum()\nimport etsim\n"
     out = subprocess.run(
-        [sys.executable, "-W", "error", "-c", code], env=clean, capture_output=True, text=True
+        [sys.executable, "-W", "error", "-c", code], env=clean_env(), capture_output=True, text=True
     )
     assert out.returncode != 0
     assert "torch ran CPU kernels before `import etsim`" in out.stderr
