@@ -4,9 +4,10 @@ Torch's vectorised ATen kernels, oneDNN (the convolutions) and MKL (the matrix p
 path for the CPU they run on, and the paths round differently. The closed loop is chaotic, so a last-bit
 change in the tracker's output makes another episode: the README's demo episode (`office`, seed 0) had
 E-TraMamba drift 3.875 % on an AVX2-only AMD EPYC VM and 6.341 % on an AVX-512 one. With ATen and oneDNN
-capped at AVX2 there it is 3.875 % again, at 1 thread or 2; KLT and the oracle, which use neither, gave
-the same numbers on both. The cap cost 2-10 % of the shipped mono tracker's speed on the AVX-512 VM
-(4.49-4.69 against 3.95-4.27 ms per tracking step, alternating; `docs/tracker-latency-log.md`).
+capped at AVX2 there it is 3.875 % again, at 1 thread or 2, and so are the README's 48 closed-loop
+episodes of that VM; KLT and the oracle, which use neither, gave the same numbers on both. The cap cost
+2-10 % of the shipped mono tracker's speed on the AVX-512 VM (4.49-4.69 against 3.95-4.27 ms per
+tracking step, alternating; `docs/tracker-latency-log.md`).
 MKL's path also depends on the vendor: ``MKL_ENABLE_INSTRUCTIONS`` caps it on Intel CPUs, but whether an
 Intel CPU then rounds as an AMD one does is not measured.
 
