@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import functools
 import json
 import os
 import platform
@@ -41,8 +42,9 @@ def probe(**env: str) -> dict:
     return json.loads(out.stdout)
 
 
+@functools.cache
 def native() -> str:
-    """torch's own choice on this CPU."""
+    """torch's own choice on this CPU (one probe for every test that asks)."""
     return probe(**{kernel_isa.ENV: "1"})["cpu"]
 
 
