@@ -2,17 +2,17 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 from agents.base import Agent, features_action, run_episode
 from agents.etramamba import ETraMambaAgent, check_drives, default_checkpoint
 from agents.klt import KLTAgent
-from agents.oracle import OracleAgent
+from agents.oracle import OracleAgent, OracleNoise
 from etsim.errors import EtsimError
 
-#: The agents ``etsim eval vo --agents`` knows, by name; ``oracle:NOISE_M`` is the oracle with Gaussian
-#: noise of that many metres on each coordinate of its features (:class:`OracleAgent`).
+#: The agents ``etsim eval vo --agents`` knows, by name; ``oracle:NOISE`` is the oracle with noise on its
+#: features: metres per coordinate (``oracle:0.005``), pixels per step (``oracle:0.5px``) or a pixel random
+#: walk (``oracle:1px@0.2s``), :class:`OracleNoise`.
 AGENT_NAMES = ("etramamba", "klt", "oracle")
 
 
@@ -23,27 +23,22 @@ def make_agent(name: str, max_features: int, checkpoint: str | Path | None = Non
         return ETraMambaAgent(checkpoint, max_features=max_features)
     if kind == "klt":
         return KLTAgent(max_features)
-    return OracleAgent(noise_m=noise)
+    return OracleAgent(noise=noise)
 
 
-def parse_agent(name: str) -> tuple[str, float]:
-    """(kind, oracle noise in metres) of an agent name of :data:`AGENT_NAMES`, or ``oracle:NOISE_M``."""
+def parse_agent(name: str) -> tuple[str, OracleNoise]:
+    """(kind, oracle noise) of a name of :data:`AGENT_NAMES` or ``oracle:NOISE``; no noise by default."""
     kind, sep, arg = name.partition(":")
     if kind not in AGENT_NAMES:
-        raise EtsimError(f"agent {name!r}: not one of {', '.join(AGENT_NAMES)} (or oracle:NOISE_M)")
+        raise EtsimError(f"agent {name!r}: not one of {', '.join(AGENT_NAMES)} (or oracle:NOISE)")
     if not sep:
-        return kind, 0.0
+        return kind, OracleNoise()
     if kind != "oracle":
-        raise EtsimError(f"agent {name!r}: only the oracle takes a parameter (oracle:NOISE_M)")
+        raise EtsimError(f"agent {name!r}: only the oracle takes a parameter (oracle:NOISE)")
     try:
-        noise = float(arg)
-    except ValueError:
-        raise EtsimError(
-            f"agent {name!r}: the oracle's noise must be a number of metres, not {arg!r}"
-        ) from None
-    if not (math.isfinite(noise) and noise >= 0):
-        raise EtsimError(f"agent {name!r}: the oracle's noise must be a non-negative number of metres")
-    return kind, noise
+        return kind, OracleNoise.parse(arg)
+    except EtsimError as error:
+        raise EtsimError(f"agent {name!r}: {error}") from None
 
 
 __all__ = [
@@ -52,6 +47,7 @@ __all__ = [
     "ETraMambaAgent",
     "KLTAgent",
     "OracleAgent",
+    "OracleNoise",
     "check_drives",
     "default_checkpoint",
     "features_action",

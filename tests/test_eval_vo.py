@@ -467,15 +467,17 @@ def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):
     assert make_agent("oracle:0.02", 64).noise_m == 0.02 and make_agent("oracle", 64).noise_m == 0.0
     bad = {
         "klt:0.1": "only the oracle takes a parameter",
-        "oracle:abc": "must be a number of metres, not 'abc'",
-        "oracle:-1": "non-negative",
+        "oracle:abc": "'oracle:abc': oracle noise 'abc': need a non-negative number of metres",
+        "oracle:-1": "oracle noise '-1': need a non-negative number",
         "kalman": "not one of etramamba, klt, oracle",
     }
     for name, message in bad.items():
         with pytest.raises(etsim.errors.EtsimError, match=message):
             make_agent(name, 64)
     assert main(["eval", "vo", "--agents", "oracle,oracle:x", "--out", "unused"]) == 2
-    assert "--agents: agent 'oracle:x': the oracle's noise must be a number" in capsys.readouterr().err
+    assert (
+        "--agents: agent 'oracle:x': oracle noise 'x': need a non-negative number" in capsys.readouterr().err
+    )
     assert main(["eval", "vo", "--agents", "oracle,oracle", "--out", "unused"]) == 2
     assert "--agents: an agent is named twice in 'oracle,oracle'" in capsys.readouterr().err
 
@@ -501,14 +503,17 @@ def test_eval_vo_refuses_bad_runs_before_any_episode(checkpoints, tmp_path, caps
 
 
 def test_a_noisy_oracle_is_a_row_of_its_own_and_drifts(tmp_path):
-    """5 mm of noise per coordinate: still mostly VO inliers (2 cm), but no longer an exact fit."""
-    args = ["eval", "vo", "--agents", "oracle,oracle:0.005", "--scenes", "office", "--seconds", "0.05"]
+    """5 mm of noise per coordinate, or half a pixel lifted by the depth map: still mostly VO inliers (2 cm),
+    but no longer an exact fit."""
+    agents = "oracle,oracle:0.005,oracle:0.5px"
+    args = ["eval", "vo", "--agents", agents, "--scenes", "office", "--seconds", "0.05"]
     args += ["--width", "96", "--height", "72", "--no-recording", "--out", str(tmp_path)]
     assert main(args) == 0
     results = json.loads((tmp_path / "results.json").read_text())["agents"]
-    exact, noisy = results["oracle"]["mean"], results["oracle:0.005"]["mean"]
-    assert exact["drift_pct"] < 0.1 < noisy["drift_pct"]
-    assert exact["feature_error_px"] < 1e-3 < noisy["feature_error_px"]
+    exact = results["oracle"]["mean"]
+    for noisy in (results["oracle:0.005"]["mean"], results["oracle:0.5px"]["mean"]):
+        assert exact["drift_pct"] < 0.1 < noisy["drift_pct"]
+        assert exact["feature_error_px"] < 1e-3 < noisy["feature_error_px"]
     assert (tmp_path / "oracle:0.005" / "office_000" / "est.tum").is_file()
 
 
@@ -590,3 +595,13 @@ def test_a_bad_thread_count_is_an_error_naming_the_option(tmp_path, capsys, comm
     assert main([*command, "--threads", "0", "--out", str(tmp_path / "out")]) == 2
     assert "--threads: threads must be a positive integer, got 0" in capsys.readouterr().err
     assert not (tmp_path / "out").exists()
+
+
+def test_the_feature_walk_of_an_oracle_walk_is_its_size(tmp_path):
+    """``oracle:1px@0.1s`` walks 1 px per axis in 0.1 s, so sqrt(2) px in results.json's 0.2 s span."""
+    args = ["eval", "vo", "--agents", "oracle,oracle:1px@0.1s", "--scenes", "office", "--seconds", "0.3"]
+    args += ["--width", "96", "--height", "72", "--no-recording", "--out", str(tmp_path)]
+    assert main(args) == 0
+    results = json.loads((tmp_path / "results.json").read_text())["agents"]
+    assert results["oracle"]["mean"]["feature_walk_px"] == pytest.approx(0, abs=1e-3)
+    assert results["oracle:1px@0.1s"]["mean"]["feature_walk_px"] == pytest.approx(np.sqrt(2), rel=0.1)

@@ -8,7 +8,7 @@ from scipy.spatial.transform import Rotation
 
 from etsim.errors import EtsimError
 from etsim.geometry import invert_pose, make_pose, transform_points
-from etsim.vo.track_error import first_sight_errors_px, median_per_step
+from etsim.vo.track_error import error_walk_px, first_sight_errors_px, first_sight_offsets_px, median_per_step
 
 K = np.array([[225.0, 0, 172.5], [0, 225.0, 129.5], [0, 0, 1]])
 
@@ -62,5 +62,27 @@ def test_invalid_slots_and_new_ids_start_no_error():
 
 def test_shapes_are_checked():
     ids, points, valid, poses = _episode()
-    with pytest.raises(EtsimError, match="first_sight_errors_px: need ids"):
+    with pytest.raises(EtsimError, match="first_sight_offsets_px: need ids"):
         first_sight_errors_px(ids, points[:, :3], valid, poses, K)
+
+
+def test_the_error_walk_is_the_rms_change_over_the_lag_with_the_first_sight_at_zero():
+    ids, points, valid, poses = _episode()
+    offsets_of = lambda moved: first_sight_offsets_px(ids, moved, valid, poses, K)  # noqa: E731
+    steps, seen_ids, offsets = offsets_of(points)
+    assert steps.shape == seen_ids.shape == (20 * 6,) and offsets.shape == (20 * 6, 2)
+    assert error_walk_px(steps, seen_ids, offsets, 4) == pytest.approx(0, abs=1e-9)
+    # feature 0 walks +1 px in x at every step (its error at step k: k px); the rest stay exact
+    moved = points.copy()
+    moved[:, 0, 0] += np.arange(20) * moved[:, 0, 2] / K[0, 0]
+    steps, seen_ids, offsets = offsets_of(moved)
+    np.testing.assert_allclose(offsets[seen_ids == 10], np.c_[np.arange(20), np.zeros(20)], atol=1e-9)
+    # 16 pairs 4 steps apart per feature, 6 features: feature 0's 16 changes are 4 px in x, 0 in y
+    expected = np.sqrt(16 * 4.0**2 / (6 * 16 * 2))
+    assert error_walk_px(steps, seen_ids, offsets, 4) == pytest.approx(expected, rel=1e-9)
+    valid[:, 1:] = False  # only feature 0 left: every pair changes by the lag in x
+    steps, seen_ids, offsets = first_sight_offsets_px(ids, moved, valid, poses, K)
+    assert error_walk_px(steps, seen_ids, offsets, 7) == pytest.approx(7 / np.sqrt(2), rel=1e-9)
+    assert np.isnan(error_walk_px(steps, seen_ids, offsets, 20))  # no id seen 20 steps apart
+    with pytest.raises(EtsimError, match="lag must be >= 1"):
+        error_walk_px(steps, seen_ids, offsets, 0)

@@ -45,7 +45,8 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     v.add_argument(
         "--agents",
         default=",".join(AGENT_NAMES),
-        help=f"comma-separated, of {', '.join(AGENT_NAMES)}; oracle:NOISE_M adds noise (m) to its features",
+        help=f"comma-separated, of {', '.join(AGENT_NAMES)}; oracle:NOISE adds noise to its features: metres "
+        "per coordinate (oracle:0.005), pixels per step (oracle:0.5px) or a pixel walk (oracle:1px@0.2s)",
     )
     v.add_argument("--scenes", default=DEFAULT_SCENE, help="comma-separated bundled names or scene files")
     v.add_argument(

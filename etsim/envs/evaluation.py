@@ -38,11 +38,14 @@ from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
 from etsim.scene.library import resolve_scene
 from etsim.vo.metrics import trajectory_metrics
-from etsim.vo.track_error import first_sight_errors_px
+from etsim.vo.track_error import error_walk_px, errors_after_first_sight, first_sight_offsets_px
 from etsim.vo.tum import write_tum
 
 #: Images (RGB, events, depth) kept per sim second of an episode log and its recording.
 IMAGE_RATE_HZ = 15.0
+#: Seconds over which ``feature_walk_px`` measures how a feature's error changes: the VO's keyframe span
+#: (48 steps at 240 Hz), the time a feature's drift has to spoil one fit.
+WALK_SPAN_S = 0.2
 #: Columns of table.md: (key of an episode's metrics, header).
 TABLE_COLUMNS = (
     ("ATE_rmse_m", "ATE (m)"),
@@ -255,14 +258,18 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
     """The episode's row of results.json: drift metrics, features, VO health, timings.
 
     ``feature_error_px`` is the median of :func:`~etsim.vo.track_error.first_sight_errors_px` (NaN when
-    no feature was sent twice).
+    no feature was sent twice); ``feature_walk_px`` is :func:`~etsim.vo.track_error.error_walk_px` over
+    :data:`WALK_SPAN_S` (NaN when no feature was sent that far apart): ``oracle:Wpx@0.2s`` flies the
+    ground truth with a walk of that size.
     """
     if len(log.t) < 2:
         raise EtsimError(f"{log.agent} {log.episode}: the episode ended after {len(log.t)} step(s)")
     sim_s = log.sim_seconds
-    _, errors = first_sight_errors_px(
+    steps, ids, offsets = first_sight_offsets_px(
         log.features_ids, log.features_points, log.features_valid, log.T_wc_gt, log.K
     )
+    _, errors = errors_after_first_sight(steps, ids, offsets)
+    lag = max(1, round(WALK_SPAN_S / float(np.median(np.diff(log.t)))))
     return {
         "episode": log.episode,
         "scene": log.scene,
@@ -271,6 +278,7 @@ def episode_metrics(log: EpisodeLog) -> dict[str, Any]:
         "final_drift_m": float(log.drift_m[-1]),
         "features_per_step": float(log.n_features.mean()),
         "feature_error_px": float(np.median(errors)) if errors.size else math.nan,
+        "feature_walk_px": error_walk_px(steps, ids, offsets, lag),
         "inliers_per_step": float(log.n_inliers.mean()),
         "vo_ok_share": float(log.vo_ok.mean()),
         "steps": len(log.t),
