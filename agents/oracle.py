@@ -32,10 +32,11 @@ class OracleNoise:
 
     - ``metres``: Gaussian, this standard deviation on each camera-frame coordinate, new at every step.
     - ``pixels``: Gaussian, this standard deviation on each image axis, new at every step.
-    - ``walk_px`` over ``walk_s``: each feature's pixel error is a Gaussian random walk that starts at
-      zero where the feature is first sent and reaches a standard deviation of ``walk_px`` per axis
-      after ``walk_s`` seconds (``walk_px * sqrt(dt / walk_s)`` per ``dt``). A tracker's error against
-      a feature's first sight grows like this (E-TraMamba's: `docs/closed-loop-log.md`, session 30).
+    - ``walk_px`` over ``walk_s`` (alone or on top of ``pixels``): each feature's pixel error is a
+      Gaussian random walk that starts at zero where the feature is first sent and reaches a standard
+      deviation of ``walk_px`` per axis after ``walk_s`` seconds (``walk_px * sqrt(dt / walk_s)`` per
+      ``dt``). A tracker's error against a feature's first sight grows like this (E-TraMamba's:
+      `docs/closed-loop-log.md`, session 30).
 
     With pixel noise the moved pixel gets the depth map's value there (mono+depth env; a feature moved off
     the image or onto a pixel without depth is not sent that step) or, in the stereo env, which has no
@@ -54,6 +55,8 @@ class OracleNoise:
                 raise EtsimError(f"OracleNoise.{name} must be a non-negative number, got {value!r}")
         if self.walk_s <= 0:
             raise EtsimError(f"OracleNoise.walk_s must be > 0 seconds, got {self.walk_s}")
+        if self.metres > 0 and self.in_pixels:
+            raise EtsimError("OracleNoise: metres do not combine with pixel noise (depth lookup undoes them)")
 
     @classmethod
     def parse(cls, text: str) -> OracleNoise:
