@@ -9,11 +9,14 @@ episodes of that VM; KLT and the oracle, which use neither, gave the same number
 2-10 % of the shipped mono tracker's speed on the AVX-512 VM (4.49-4.69 against 3.95-4.27 ms per
 tracking step, alternating; `docs/tracker-latency-log.md`).
 MKL's path also depends on the vendor: ``MKL_ENABLE_INSTRUCTIONS`` caps it on Intel CPUs, but whether an
-Intel CPU then rounds as an AMD one does is not measured.
+Intel CPU then rounds as an AMD one does is not measured. OpenCV's IPP (its ``matchTemplate``, the stereo
+agents' row match) picks its own path too: on the AVX-512 VM KLT's stereo episodes came out of session
+27's AVX2 runs only with ``OPENCV_IPP=avx2`` (24.40 and 33.69 % against 21.28 and 34.47).
 
 ``import etsim`` applies the cap (each variable only when it is not set already); ``ETSIM_NATIVE_KERNELS=1``
-leaves the libraries their own choice. Each library reads its variable at its first kernel, so torch must
-not have run one before ``import etsim``: :func:`cap_kernel_isa` warns when it has.
+leaves the libraries their own choice. Each library reads its variable at its first kernel, so neither
+torch nor OpenCV may have run one before ``import etsim``: :func:`cap_kernel_isa` warns when either has
+chosen past AVX2.
 """
 
 from __future__ import annotations
@@ -26,7 +29,12 @@ import warnings
 #: Environment variable that, set to 1, leaves every library its own choice of CPU kernels.
 ENV = "ETSIM_NATIVE_KERNELS"
 #: What each library reads, and the value that caps it at AVX2.
-CAPS = {"ATEN_CPU_CAPABILITY": "avx2", "ONEDNN_MAX_CPU_ISA": "AVX2", "MKL_ENABLE_INSTRUCTIONS": "AVX2"}
+CAPS = {
+    "ATEN_CPU_CAPABILITY": "avx2",
+    "ONEDNN_MAX_CPU_ISA": "AVX2",
+    "MKL_ENABLE_INSTRUCTIONS": "AVX2",
+    "OPENCV_IPP": "avx2",
+}
 
 
 def cap_kernel_isa() -> dict[str, str]:
@@ -46,4 +54,12 @@ def cap_kernel_isa() -> dict[str, str]:
                 RuntimeWarning,
                 stacklevel=3,
             )
+    cv2 = sys.modules.get("cv2")
+    if "OPENCV_IPP" in added and cv2 is not None and "AVX-512" in cv2.ipp.getIppVersion():
+        warnings.warn(
+            f"cv2 ran IPP kernels before `import etsim` and chose AVX-512: seeded stereo runs may "
+            f"differ from other machines' (import etsim first, or set {ENV}=1 to silence this)",
+            RuntimeWarning,
+            stacklevel=3,
+        )
     return added

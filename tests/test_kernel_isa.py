@@ -1,4 +1,4 @@
-"""``import etsim`` caps torch's x86 kernels at AVX2 (in fresh processes: torch fixes its choice once)."""
+"""``import etsim`` caps torch's and OpenCV's x86 kernels at AVX2 (in fresh processes: each chooses once)."""
 
 from __future__ import annotations
 
@@ -21,8 +21,8 @@ pytestmark = pytest.mark.skipif(
 PROBE = (
     "import json, os, warnings\n"
     "warnings.simplefilter('error')\n"
-    "import etsim, torch\n"
-    "print(json.dumps({{'cpu': torch.backends.cpu.get_cpu_capability(),"
+    "import etsim, torch, cv2\n"
+    "print(json.dumps({{'cpu': torch.backends.cpu.get_cpu_capability(), 'ipp': cv2.ipp.getIppVersion(),"
     " 'env': {{k: os.environ.get(k) for k in {names!r}}}}}))\n"
 )
 
@@ -53,6 +53,7 @@ def test_import_caps_every_library_at_avx2():
         pytest.skip("this CPU has no AVX2")
     seen = probe()
     assert seen["cpu"] == "AVX2"
+    assert "AVX2 (l9)" in seen["ipp"]  # IPP's AVX2 build, whatever this CPU has beyond it
     assert seen["env"] == kernel_isa.CAPS
 
 
@@ -73,3 +74,19 @@ def test_torch_run_before_the_import_is_warned_about():
     )
     assert out.returncode != 0
     assert "torch ran CPU kernels before `import etsim`" in out.stderr
+
+
+def test_opencv_run_before_the_import_is_warned_about():
+    if "AVX-512" not in probe(**{kernel_isa.ENV: "1"})["ipp"]:
+        pytest.skip("OpenCV's IPP chooses AVX2 or less here, so nothing differs")
+    code = (
+        "import cv2, numpy as np\n"
+        "image = np.zeros((9, 9), np.float32)\n"
+        "cv2.matchTemplate(image, image[:3, :3], cv2.TM_CCOEFF_NORMED)\n"
+        "import etsim\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-W", "error", "-c", code], env=clean_env(), capture_output=True, text=True
+    )
+    assert out.returncode != 0
+    assert "cv2 ran IPP kernels before `import etsim` and chose AVX-512" in out.stderr
