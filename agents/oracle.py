@@ -87,21 +87,12 @@ class OracleAgent(Agent):
 
     name = "oracle"
 
-    def __init__(self, noise_m: float = 0.0, seed: int = 0, *, noise: OracleNoise | None = None) -> None:
-        if not (np.isfinite(noise_m) and noise_m >= 0):
-            raise EtsimError(f"OracleAgent: noise_m must be a non-negative number of metres, got {noise_m}")
-        if noise is not None and noise_m:
-            raise EtsimError("OracleAgent: give noise_m or noise, not both")
-        self.noise = noise if noise is not None else OracleNoise(metres=float(noise_m))
+    def __init__(self, noise: OracleNoise | None = None, seed: int = 0) -> None:
+        self.noise = noise if noise is not None else OracleNoise()
         self.seed = int(seed)
         self._rng = np.random.default_rng(self.seed)
         self._K = np.eye(3)
         self._walks: dict[int, tuple[float, np.ndarray]] = {}  # id -> (time, pixel error) when last sent
-
-    @property
-    def noise_m(self) -> float:
-        """Metres of noise per coordinate (0 for the pixel kinds)."""
-        return self.noise.metres
 
     def reset(self, obs: dict[str, np.ndarray], info: dict[str, Any], sensor: Sensor) -> None:
         """Re-seed the noise and restart the walks, so every episode draws the same noise sequence."""

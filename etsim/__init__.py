@@ -2,14 +2,14 @@
 
 Importing it registers the Gymnasium environments ``etsim/EventVO-v0`` (mono+depth) and
 ``etsim/EventVOStereo-v0`` (stereo); their module is imported only when one is made. It also caps
-torch's, oneDNN's and MKL's x86 kernels at AVX2, so seeded runs give the same numbers on other CPUs
-(:mod:`etsim.kernel_isa`; ``ETSIM_NATIVE_KERNELS=1`` skips it), and keeps freed memory in glibc's heap
-for reuse (:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
+torch's, oneDNN's, MKL's and OpenCV's IPP x86 kernels at AVX2, so seeded runs give the same numbers on
+other CPUs (:mod:`etsim.kernel_isa`; ``ETSIM_NATIVE_KERNELS=1`` skips it), and keeps freed memory in
+glibc's heap for reuse (:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
 """
 
 from etsim.kernel_isa import cap_kernel_isa
 
-cap_kernel_isa()  # before anything runs a torch kernel
+cap_kernel_isa()  # before anything runs a torch or OpenCV kernel
 
 import gymnasium  # noqa: E402
 

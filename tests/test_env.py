@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 from scipy.spatial.transform import Rotation
 
 import etsim
-from agents import KLTAgent, OracleAgent, run_episode
+from agents import KLTAgent, OracleAgent, OracleNoise, run_episode
 from etsim.envs import ActionError, EnvConfig, load_env_config
 from etsim.envs.config import default_config_path
 from etsim.envs.pilot import StepMotion
@@ -164,7 +164,7 @@ def test_same_seed_same_episode():
     runs = []
     for _ in range(2):
         env = make(episode_seconds=0.05, depth_noise={"rel_sigma": 0.01, "dropout": 0.05})
-        infos = run_episode(env, OracleAgent(noise_m=0.001, seed=5), seed=11)
+        infos = run_episode(env, OracleAgent(OracleNoise(metres=0.001), seed=5), seed=11)
         obs, _ = env.reset(seed=11)
         runs.append((infos, obs))
         env.close()

@@ -13,7 +13,7 @@ import torch
 
 import agents.etramamba as etramamba_agent
 import etsim
-from agents import ETraMambaAgent, KLTAgent, make_agent, run_episode
+from agents import ETraMambaAgent, KLTAgent, OracleNoise, make_agent, run_episode
 from etsim.cli import eval_vo_cmd
 from etsim.cli.main import build_parser, main
 from etsim.envs.evaluation import (
@@ -464,7 +464,8 @@ def test_agents_pair_with_a_baseline_episode_by_episode_and_the_table_shows_it(t
 
 
 def test_agent_names_give_the_oracle_a_noise_and_refuse_bad_ones(capsys):
-    assert make_agent("oracle:0.02", 64).noise_m == 0.02 and make_agent("oracle", 64).noise_m == 0.0
+    assert make_agent("oracle:0.02", 64).noise == OracleNoise(metres=0.02)
+    assert make_agent("oracle", 64).noise == OracleNoise()
     bad = {
         "klt:0.1": "only the oracle takes a parameter",
         "oracle:abc": "'oracle:abc': oracle noise 'abc': need a non-negative number of metres",

@@ -105,5 +105,3 @@ def test_noise_specs_parse_and_bad_ones_name_the_problem():
         OracleNoise(walk_px=1.0, walk_s=0.0)
     with pytest.raises(EtsimError, match="metres do not combine with pixel noise"):
         OracleNoise(metres=0.01, walk_px=1.0)
-    with pytest.raises(EtsimError, match="noise_m or noise, not both"):
-        OracleAgent(noise_m=0.01, noise=OracleNoise(pixels=1.0))
