@@ -230,9 +230,9 @@ def test_killed_run_resumes_to_the_same_file(tmp_path):
             for ev_k, t_until in batches[11:25]:  # written on, then lost in the kill
                 w.append(ev_k, t_until)
             raise KeyboardInterrupt
-    assert not out.exists() and partial.exists()
-    with h5py.File(partial) as f:
-        assert f["events/t"].shape[0] > n_checkpoint  # whole chunks after the checkpoint reached the disk
+    assert not out.exists() and sorted(p.name for p in partial.iterdir()) == ["000000.h5", "job.json"]
+    with h5py.File(partial / "000000.h5") as f:
+        assert f["t"].shape[0] == n_checkpoint  # the segment holds exactly the checkpoint's events
 
     w = EventFileWriter(out, width=W, height=H, attrs=ATTRS, job="job", chunk_events=1000)
     assert w.n_events == n_checkpoint == sum(len(b) for b, _ in batches[:11])
@@ -257,29 +257,76 @@ def test_partial_of_another_job_or_without_checkpoint_starts_over(tmp_path):
     w = EventFileWriter(out, width=W, height=H, attrs={}, job="b")
     assert w.resumed_state is None and w.n_events == 0
     w.append(_one(t=30), 40)
-    w.abort()  # no checkpoint in this partial
+    w.abort()  # no checkpoint: nothing to resume from, so nothing is left
+    assert not partial.exists()
     w = EventFileWriter(out, width=W, height=H, attrs={}, job="b")
     assert w.resumed_state is None and w.n_events == 0
     w.close(0)
     assert not partial.exists() and len(EventFile(out)) == 0 and EventFile(out).attrs["job"] == "b"
 
 
-def test_half_written_or_unreadable_partial_starts_over(tmp_path):
+def _three_checkpoints(out):
+    """A partial output of job "a" with checkpoints after 1, 2 and 3 events (state s = 1, 2, 3)."""
+    w = EventFileWriter(out, width=W, height=H, attrs={}, job="a")
+    for k in range(3):
+        w.append(_one(t=10 * k, x=k), 10 * k + 5)
+        w.checkpoint({"s": np.array(k + 1)})
+    w.append(_one(t=100), 100)  # past the last checkpoint
+    w.abort()
+
+
+@pytest.mark.parametrize(
+    ("damage", "resumes_at"),
+    [
+        ("truncate", 1),  # segment 1 cut short: unreadable
+        ("garbage", 1),  # segment 1 overwritten
+        ("x_off_sensor", 1),  # readable, but an event beyond the width
+        ("count", 1),  # its n_events disagrees with its columns
+        ("gap", 1),  # segment 1 missing: segment 2 cannot follow segment 0
+        ("job_file", 0),  # the job record lost: another job's output
+    ],
+)
+def test_a_resume_checks_each_segment_and_restarts_from_the_last_good_one(tmp_path, damage, resumes_at):
     out = tmp_path / "events.h5"
     partial = tmp_path / ".events.h5.partial"
+    _three_checkpoints(out)
+    seg = partial / "000001.h5"
+    if damage == "truncate":
+        seg.write_bytes(seg.read_bytes()[:600])
+    elif damage == "garbage":
+        seg.write_bytes(b"not hdf5" * 100)
+    elif damage in ("x_off_sensor", "count"):
+        with h5py.File(seg, "a") as f:
+            if damage == "x_off_sensor":
+                f["x"][0] = W
+            else:
+                f.attrs["n_events"] = 2
+    elif damage == "gap":
+        seg.unlink()
+    else:
+        (partial / "job.json").write_text("{}")
     w = EventFileWriter(out, width=W, height=H, attrs={}, job="a")
-    w.append(_one(t=10), 20)
-    w.checkpoint({"s": np.ones(2)})
-    w.abort()
-    with h5py.File(partial, "a") as f:
-        del f["resume"].attrs["n_events"]  # as if killed inside checkpoint()
+    assert w.checkpoints == resumes_at and w.n_events == resumes_at
+    assert (w.resumed_state or {}).get("s") == (resumes_at or None)
+    assert sorted(p.name for p in partial.glob("*.h5")) == [f"{k:06d}.h5" for k in range(resumes_at)]
+    for k in range(resumes_at, 3):
+        w.append(_one(t=10 * k, x=k), 10 * k + 5)
+    w.close(40)
+    np.testing.assert_array_equal(EventFile(out).read_all()["x"], [0, 1, 2])
+
+
+def test_rollback_drops_later_checkpoints(tmp_path):
+    out = tmp_path / "events.h5"
+    _three_checkpoints(out)
     w = EventFileWriter(out, width=W, height=H, attrs={}, job="a")
-    assert w.resumed_state is None and w.n_events == 0
-    w.abort()
-    partial.write_bytes(b"truncated garbage")
-    w = EventFileWriter(out, width=W, height=H, attrs={}, job="a")
-    assert w.resumed_state is None and w.n_events == 0
-    w.close(0)
+    assert w.checkpoints == 3 and w.resumed_state["s"] == 3
+    w.rollback(1)
+    assert w.checkpoints == 1 and w.n_events == 1 and w.resumed_state["s"] == 1
+    with pytest.raises(EtsimError, match="no checkpoint 2"):
+        w.rollback(2)
+    w.append(_one(t=50, x=9), 60)
+    w.close(60)
+    np.testing.assert_array_equal(EventFile(out).read_all()["x"], [0, 9])
 
 
 def test_t_until_beyond_the_duration_and_empty_batches(tmp_path):

@@ -10,7 +10,7 @@ Read with h5py after ``import hdf5plugin`` (the Blosc filter).
 
 from __future__ import annotations
 
-import os
+from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
 
@@ -20,7 +20,7 @@ import numpy as np
 
 from etsim.errors import EtsimError
 from etsim.events.types import EVENT_DTYPE
-from etsim.files import partial_path
+from etsim.segments import SegmentFolder
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: On-disk dtype of each event column.
@@ -70,13 +70,6 @@ class _ChunkedColumns:
         self.n_pending -= k
         self.n_written = end
 
-    def truncate(self, n: int) -> None:
-        """Flush, then cut every dataset back to its first ``n`` rows."""
-        self.flush()
-        for ds in self._datasets:
-            ds.resize((n,))
-        self.n_written = n
-
 
 def _check_attrs(attrs: dict) -> None:
     """Reject caller attributes that would clash with the layout or that h5py cannot store as scalars."""
@@ -91,51 +84,49 @@ def _check_attrs(attrs: dict) -> None:
             )
 
 
-def _create(
-    partial: Path, *, width: int, height: int, attrs: dict, job: str, t_offset_us: int, chunk: int
-) -> h5py.File:
-    """Create an empty partial events file with the full layout."""
-    f = h5py.File(partial, "w")
-    events = f.create_group("events")
-    for name, dtype in _COLUMNS.items():
-        events.create_dataset(
-            name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(chunk,), **_COMPRESSION
-        )
-    f.create_dataset(
-        "ms_to_idx", shape=(0,), maxshape=(None,), dtype=np.uint64, chunks=(_MS_CHUNK,), **_COMPRESSION
-    )
-    f.create_dataset("t_offset", data=np.int64(t_offset_us))
-    f.attrs.update(width=width, height=height, job=job, **attrs)
-    return f
+def _column_datasets(f: h5py.File | h5py.Group, chunk: int, **compression) -> list[h5py.Dataset]:
+    """Empty resizable event columns ``x, y, t, p`` in ``f``."""
+    return [
+        f.create_dataset(name, shape=(0,), maxshape=(None,), dtype=dtype, chunks=(chunk,), **compression)
+        for name, dtype in _COLUMNS.items()
+    ]
 
 
-def _reopen(partial: Path, job: str) -> h5py.File | None:
-    """Reopen a partial file of the same ``job`` that holds a complete checkpoint, else delete it."""
-    if not partial.exists():
-        return None
-    try:
-        f = h5py.File(partial, "a")
-    except OSError:  # a file killed mid-write may be unreadable: start over
-        partial.unlink()
-        return None
-    try:
-        resume = f.get("resume")
-        # "n_events" is written last: a checkpoint killed half-way has none and is not resumed.
-        if f.attrs.get("job") == job and resume is not None and "n_events" in resume.attrs:
-            n = int(resume.attrs["n_events"])
-            if all(f["events"][name].shape[0] >= n for name in _COLUMNS):
-                return f
-    except (OSError, KeyError):
-        pass
-    f.close()
-    partial.unlink()
-    return None
+@dataclass(frozen=True)
+class _Checkpoint:
+    """What a finished segment ends with: the counts and times a resume continues from, and the state."""
+
+    n_events: int  # events up to this checkpoint, over all segments
+    last_t: int
+    t_until: int
+    state: dict[str, np.ndarray]
+
+
+def _read_segment(path: Path, before: _Checkpoint, width: int, height: int) -> _Checkpoint:
+    """Read finished segment ``path``, checked against the layout and the checkpoint before (ValueError)."""
+    with h5py.File(path, "r") as f:
+        n = int(f.attrs["n_events"])
+        columns = {name: f[name][...] for name in _COLUMNS}
+        if any(len(c) != n for c in columns.values()):
+            raise ValueError(f"columns of {[len(c) for c in columns.values()]} events, not {n}")
+        t = columns["t"]
+        if n and (np.any(np.diff(t) < 0) or t[0] < max(before.last_t, before.t_until)):
+            raise ValueError("event times out of order")
+        if np.any(columns["x"] >= width) or np.any(columns["y"] >= height) or np.any(columns["p"] > 1):
+            raise ValueError("an event off the sensor or with a polarity other than 0 or 1")
+        t_until = int(f.attrs["t_until_us"])
+        if t_until < before.t_until:
+            raise ValueError("t_until_us earlier than the checkpoint before")
+        state = {name: ds[...] for name, ds in f["state"].items()}
+    return _Checkpoint(before.n_events + n, int(t[-1]) if n else before.last_t, t_until, state)
 
 
 class EventFileWriter:
-    """Streams sorted events into a DSEC-style file at ``path`` via a partial file; ``close()`` moves it in.
+    """Streams sorted events into a DSEC-style file at ``path``; ``close()`` writes the file whole.
 
-    Memory holds at most about one chunk of events; ``checkpoint()`` makes the partial file resumable.
+    Memory holds at most about one chunk of events. Each ``checkpoint()`` finishes a segment of the
+    partial output (:class:`etsim.segments.SegmentFolder`), so a killed run resumes exactly there
+    whatever the moment of the kill; ``close()`` merges the segments into ``path`` atomically.
     """
 
     def __init__(
@@ -149,7 +140,11 @@ class EventFileWriter:
         t_offset_us: int = 0,
         chunk_events: int = 1 << 18,
     ) -> None:
-        """Create ``.<name>.partial`` next to ``path``, or resume one of the same ``job``."""
+        """Open the partial output ``.<name>.partial/`` of ``job`` next to ``path``, resuming what it holds.
+
+        Finished segments are read back and checked (counts, order, ranges) before they are trusted;
+        the first that fails is dropped with every later one, and the run resumes before it.
+        """
         self.path = Path(path)
         self.width, self.height = int(width), int(height)
         for name, side in (("width", self.width), ("height", self.height)):
@@ -158,61 +153,73 @@ class EventFileWriter:
         if chunk_events < 1:
             raise EtsimError(f"events file {self.path}: chunk_events={chunk_events} must be positive")
         _check_attrs(attrs)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self._partial = partial_path(self.path)
-        self._resumed_state: dict[str, np.ndarray] | None = None
-        self._t_until = 0  # largest t_until_us promised so far
-        self._last_t = 0  # largest event t so far
-        f = _reopen(self._partial, job)
-        if f is None:
-            f = _create(
-                self._partial,
-                width=self.width,
-                height=self.height,
-                attrs=attrs,
-                job=job,
-                t_offset_us=int(t_offset_us),
-                chunk=chunk_events,
-            )
-        self._f: h5py.File | None = f
-        self._events = _ChunkedColumns([f["events"][name] for name in _COLUMNS], chunk_events)
-        self._ms = _ChunkedColumns([f["ms_to_idx"]], _MS_CHUNK)
-        if "resume" in f:
-            self._restore(f["resume"])
-        else:
-            self._ms.add([np.zeros(1, np.uint64)])  # no event has t < 0: ms_to_idx[0] = 0 is final
+        self._attrs, self._job, self._t_offset_us, self._chunk = (
+            dict(attrs),
+            job,
+            int(t_offset_us),
+            chunk_events,
+        )
+        self._segments = SegmentFolder(self.path, job)
+        self._current: h5py.File | None = None
+        self._events: _ChunkedColumns | None = None
+        self._closed = False
+        self._done = [_Checkpoint(0, 0, 0, {})]
+        for k in range(self._segments.count()):
+            try:
+                self._done.append(
+                    _read_segment(self._segments.path(k), self._done[-1], self.width, self.height)
+                )
+            except (OSError, KeyError, ValueError):  # unreadable or inconsistent: redo from the one before
+                break
+        self.rollback(self.checkpoints)
 
-    def _restore(self, resume: h5py.Group) -> None:
-        """Cut the datasets back to the checkpoint in ``resume`` and load its caller state."""
-        n = int(resume.attrs["n_events"])
-        self._events.truncate(n)
-        self._t_until = int(resume.attrs["t_until_us"])
-        self._last_t = int(self._f["events/t"][n - 1]) if n else 0
-        self._ms.truncate(max(self._t_until, self._last_t) // 1000 + 1)
-        self._resumed_state = {name: ds[...] for name, ds in resume.items()}
+    @property
+    def checkpoints(self) -> int:
+        """Checkpoints the partial output holds (after a rollback, those it kept)."""
+        return len(self._done) - 1
+
+    def rollback(self, k: int) -> None:
+        """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and event."""
+        if not 0 <= k <= self.checkpoints:
+            raise EtsimError(f"events file {self.path}: no checkpoint {k} (it holds {self.checkpoints})")
+        self._discard_current()
+        self._segments.drop_from(k)
+        del self._done[k + 1 :]
+        self._n_before = self._done[-1].n_events
+        self._last_t, self._t_until = self._done[-1].last_t, self._done[-1].t_until
+
+    def _discard_current(self) -> None:
+        """Drop the segment being written (its events are past the last checkpoint)."""
+        if self._current is not None:
+            self._current.close()
+            self._segments.temp_path(self.checkpoints).unlink(missing_ok=True)
+        self._current, self._events = None, None
 
     @property
     def resumed_state(self) -> dict[str, np.ndarray] | None:
-        """The caller state of the checkpoint this writer resumed from; None when it started fresh."""
-        return self._resumed_state
+        """The caller state of the checkpoint this writer continues from; None when it starts afresh."""
+        return dict(self._done[-1].state) if self.checkpoints else None
 
     @property
     def n_events(self) -> int:
         """Events appended so far (on disk or buffered)."""
-        return self._events.n
+        return self._n_before + (self._events.n if self._events is not None else 0)
 
-    def _file(self) -> h5py.File:
-        if self._f is None:
+    def _segment(self) -> _ChunkedColumns:
+        """The columns of the segment being written, opened on first use."""
+        if self._closed:
             raise EtsimError(f"events file writer for {self.path} is already closed")
-        return self._f
+        if self._events is None:
+            self._current = h5py.File(self._segments.temp_path(self.checkpoints), "w")
+            self._events = _ChunkedColumns(_column_datasets(self._current, self._chunk), self._chunk)
+        return self._events
 
     def append(self, events: np.ndarray, t_until_us: int) -> None:
         """Add a batch of :data:`EVENT_DTYPE` events sorted by ``t``, none earlier than any written before.
 
-        ``t_until_us`` promises that no later batch holds an event with ``t < t_until_us``; it makes the
-        ``ms_to_idx`` entries up to it final.
+        ``t_until_us`` promises that no later batch holds an event with ``t < t_until_us``.
         """
-        self._file()
+        columns = self._segment()
         if not isinstance(events, np.ndarray) or events.dtype != EVENT_DTYPE or events.ndim != 1:
             got = (
                 f"{events.dtype}, ndim {events.ndim}"
@@ -220,16 +227,12 @@ class EventFileWriter:
                 else type(events).__name__
             )
             raise EtsimError(f"events for {self.path} must be a 1-D EVENT_DTYPE array, got {got}")
-        t = events["t"]
         if len(events):
             self._check_batch(events)
-        n_before = self._events.n
-        self._events.add([events[name].astype(dtype) for name, dtype in _COLUMNS.items()])
+        columns.add([events[name].astype(dtype) for name, dtype in _COLUMNS.items()])
         if len(events):
-            self._last_t = int(t[-1])
+            self._last_t = int(events["t"][-1])
         self._t_until = max(self._t_until, int(t_until_us))
-        ms = np.arange(self._ms.n, max(self._t_until, self._last_t) // 1000 + 1, dtype=np.int64)
-        self._ms.add([(n_before + np.searchsorted(t, ms * 1000, side="left")).astype(np.uint64)])
 
     def _check_batch(self, events: np.ndarray) -> None:
         """Raise EtsimError naming the first event that is unsorted, too early or off the sensor."""
@@ -260,49 +263,89 @@ class EventFileWriter:
                 raise EtsimError(f"events for {self.path}: event {i} has {name}={v[i]} outside [0, {side})")
 
     def checkpoint(self, state: dict[str, np.ndarray]) -> None:
-        """Flush everything and store ``state`` (named arrays) so that a killed run resumes exactly here."""
-        f = self._file()
+        """Finish the current segment with ``state`` (named arrays): a killed run resumes exactly here."""
         for name in state:
             if not isinstance(name, str) or not name or "/" in name or name == ".":
                 raise EtsimError(f"checkpoint state name {name!r} for {self.path} must be a plain HDF5 name")
-        self._events.flush()
-        self._ms.flush()
-        if "resume" in f:
-            del f["resume"]
-        resume = f.create_group("resume")
+        columns = self._segment()
+        columns.flush()
+        f = self._current
+        group = f.create_group("state")
         for name, value in state.items():
-            resume.create_dataset(name, data=np.asarray(value))
-        resume.attrs["t_until_us"] = self._t_until
-        resume.attrs["n_events"] = self._events.n  # last: marks the checkpoint complete
-        f.flush()
+            group.create_dataset(name, data=np.asarray(value))
+        f.attrs.update(n_events=columns.n, t_until_us=self._t_until)
+        f.close()
+        self._segments.commit(self.checkpoints)
+        self._done.append(
+            _Checkpoint(
+                self.n_events, self._last_t, self._t_until, {k: np.asarray(v) for k, v in state.items()}
+            )
+        )
+        self._current, self._events, self._n_before = None, None, self._done[-1].n_events
 
     def close(self, duration_us: int) -> Path:
-        """Finish ``ms_to_idx`` up to ``ceil(duration_us / 1000)``, then move the partial onto ``path``."""
-        f = self._file()
+        """Merge the segments into ``path``, ``ms_to_idx`` up to ``ceil(duration_us / 1000)``, atomically."""
+        columns = self._segment()
         duration_us = int(duration_us)
         if duration_us < self._last_t:
             raise EtsimError(
                 f"events file {self.path}: duration_us={duration_us} "
                 f"is before the last event (t={self._last_t})"
             )
-        last_ms = -(-duration_us // 1000)
-        n = self._events.n
-        self._ms.add([np.full(max(last_ms + 1 - self._ms.n, 0), n, np.uint64)])
-        self._events.flush()
-        self._ms.truncate(last_ms + 1)  # a t_until_us beyond the duration made entries past the end
-        if "resume" in f:
-            del f["resume"]
-        f.attrs["duration_us"] = duration_us
-        f.close()
-        self._f = None
-        os.replace(self._partial, self.path)
+        columns.flush()
+        self._current.close()
+        self._current = None
+        sources = [self._segments.path(k) for k in range(self.checkpoints)]
+        sources.append(self._segments.temp_path(self.checkpoints))
+        with self._segments.merged() as tmp, h5py.File(tmp, "w") as f:
+            events = _ChunkedColumns(
+                _column_datasets(f.create_group("events"), self._chunk, **_COMPRESSION), self._chunk
+            )
+            ms_ds = f.create_dataset(
+                "ms_to_idx",
+                shape=(0,),
+                maxshape=(None,),
+                dtype=np.uint64,
+                chunks=(_MS_CHUNK,),
+                **_COMPRESSION,
+            )
+            ms = _ChunkedColumns([ms_ds], _MS_CHUNK)
+            for source in sources:
+                with h5py.File(source, "r") as seg:
+                    n_seg = seg["t"].shape[0]
+                    for i0 in range(0, n_seg, self._chunk):
+                        block = [seg[name][i0 : i0 + self._chunk] for name in _COLUMNS]
+                        t = block[2]
+                        # ms_to_idx[ms]: the first event with t >= ms * 1000, final once an event reaches it
+                        m = np.arange(ms.n, int(t[-1]) // 1000 + 1, dtype=np.int64)
+                        ms.add([(events.n + np.searchsorted(t, m * 1000, side="left")).astype(np.uint64)])
+                        events.add(block)
+            last_ms = -(-duration_us // 1000)
+            ms.add([np.full(max(last_ms + 1 - ms.n, 0), events.n, np.uint64)])
+            events.flush()
+            ms.flush()
+            f.create_dataset("t_offset", data=np.int64(self._t_offset_us))
+            f.attrs.update(width=self.width, height=self.height, job=self._job, **self._attrs)
+            f.attrs["duration_us"] = duration_us
+        self._closed = True
         return self.path
 
+    def discard(self) -> None:
+        """Close and delete the partial output: the next writer of the job starts afresh."""
+        self.abort()
+        self._segments.remove()
+
     def abort(self) -> None:
-        """Close the partial file without finishing it, so that a later writer of the same job resumes it."""
-        if self._f is not None:
-            self._f.close()
-            self._f = None
+        """Close without finishing; the partial output stays for a later writer of the same job to resume.
+
+        A partial output without a checkpoint holds nothing to resume from and is deleted.
+        """
+        if self._closed:
+            return
+        self._discard_current()
+        if not self.checkpoints:
+            self._segments.remove()
+        self._closed = True
 
     def __enter__(self) -> EventFileWriter:
         return self
@@ -310,7 +353,7 @@ class EventFileWriter:
     def __exit__(
         self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
     ) -> None:
-        self.abort()  # a no-op after close(); otherwise the partial file stays for a resume
+        self.abort()  # a no-op after close(); otherwise the partial output stays for a resume
 
 
 class EventFile:

@@ -24,7 +24,6 @@ from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
 from etsim.events.stream import EventStream
 from etsim.events.types import to_us
-from etsim.files import partial_path
 from etsim.render.frames_file import FramesWriter
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
@@ -98,14 +97,13 @@ def simulate(
     segmentation = job.segmentation or bool(scene.moving) or scene.has_free_bodies  # flow needs body ids
     with FrameStream(scene, segmentation=segmentation) as stream:
         resume = _resume_point(writers, tracking)
-        if resume is None:  # nothing to resume, or outputs killed between two of their checkpoints
+        if resume is None:  # nothing to resume, or checkpoints that do not agree: start afresh
             for w in (*writers, tracking):
-                w.abort()
-                partial_path(w.path).unlink(missing_ok=True)
+                w.discard()
             writers, tracking = _open_outputs(scene, job, out_dir, sensors)
             t, k, ckpt = 0.0, 0, 0
         else:
-            t, k, ckpt = _restore(resume, stream, sensors, writers, tracking)
+            t, k, ckpt = _restore(resume, stream, sensors)
             report.resumed_s = t
         try:
             _run(stream, sensors, writers, tracking, job, steps, t, k, ckpt, checkpoint_steps, report)
@@ -146,33 +144,33 @@ def _open_outputs(
 
 
 def _resume_point(writers: list[EventFileWriter], tracking: FramesWriter) -> list[dict] | None:
-    """The checkpoint states of every event file, if all outputs hold the same checkpoint; else None.
+    """Roll every output back to the last checkpoint they all hold; its event files' states, or None.
 
     Outputs are checkpointed in turn (tracking frames, then right, then left events), so a kill between
-    two of them leaves different checkpoint ids, or fewer tracking frames than the events expect.
+    two of them leaves one checkpoint more in some. None when there is no common checkpoint, or when the
+    outputs disagree on where it lies.
     """
-    states = [w.resumed_state for w in writers]
-    if any(s is None for s in states) or tracking.resume_state is None:
+    common = min(w.checkpoints for w in (*writers, tracking))
+    if common == 0:
         return None
-    if len({int(s["ckpt"]) for s in states}) != 1 or tracking.n_frames < int(states[0]["steps_done"]):
+    for w in (*writers, tracking):
+        w.rollback(common)
+    states = [w.resumed_state for w in writers]
+    agreed = {(int(s["ckpt"]), int(s["steps_done"])) for s in states}
+    if agreed != {(common, tracking.n_frames)}:
         return None
     return states
 
 
 def _restore(
-    states: list[dict],
-    stream: FrameStream,
-    sensors: list[EventSimulator],
-    writers: list[EventFileWriter],
-    tracking: FramesWriter,
+    states: list[dict], stream: FrameStream, sensors: list[EventSimulator]
 ) -> tuple[float, int, int]:
-    """Put the sim, the sensors and the tracking file back at the checkpoint: (time, steps done, id)."""
+    """Put the sim and the sensors back at the checkpoint: (time, steps done, checkpoint id)."""
     for sensor, state in zip(sensors, states, strict=True):
         sensor.load_state_dict(
             {k.removeprefix("pixel_"): v for k, v in state.items() if k.startswith("pixel_")}
         )
     master = states[0]
-    tracking.truncate(int(master["steps_done"]))
     t = float(master["t"])
     stream.sim.restore(master["sim"], t, _STATE_SPEC)
     return t, int(master["steps_done"]), int(master["ckpt"])

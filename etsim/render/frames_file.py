@@ -10,7 +10,6 @@ Images are Blosc-compressed through hdf5plugin: ``import hdf5plugin`` before rea
 from __future__ import annotations
 
 import json
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,10 +20,10 @@ import numpy as np
 from tqdm import tqdm
 
 from etsim.errors import EtsimError
-from etsim.files import partial_path
 from etsim.render.frame import Frame
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
+from etsim.segments import SegmentFolder
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
@@ -58,73 +57,143 @@ IMAGE_FIELDS = {
 
 
 class FramesWriter:
-    """Appends rendered frames to a ``frames.h5``-layout file through a partial file, then renames it.
+    """Appends rendered frames to a ``frames.h5``-layout file; ``close()`` writes the file whole.
 
-    ``fields`` picks the image datasets stored per view. A partial of the same ``job`` key is
-    reopened: :attr:`resume_state` then holds the state saved by the last :meth:`checkpoint` and
-    :attr:`n_frames` the frames written before it.
+    ``fields`` picks the image datasets stored per view. Each :meth:`checkpoint` finishes a segment of
+    the partial output (:class:`etsim.segments.SegmentFolder`); a writer of the same ``job`` key resumes
+    there: :attr:`resume_state` then holds the state saved with it and :attr:`n_frames` the frames
+    before it. ``close()`` merges the segments into the output path atomically.
     """
 
     def __init__(
         self, out_path: Path, scene: BuiltScene, job: str, attrs: dict, fields: tuple[str, ...]
     ) -> None:
         self.path = Path(out_path)
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.partial = partial_path(self.path)
-        self.resume_state: np.ndarray | None = None
-        self._f = _open_partial(self.partial, job)
-        if self._f is None:
-            self._f = h5py.File(self.partial, "w")
-            _create_datasets(self._f, scene, fields)
-            self._f.attrs.update(width=scene.width, height=scene.height, job=job, **attrs)
-            if scene.stereo:
-                self._f.attrs["baseline"] = scene.baseline
-        else:
-            self.resume_state = np.asarray(self._f.attrs["resume_state"])
+        self._scene, self._job, self._attrs, self._fields = scene, job, dict(attrs), fields
+        self._segments = SegmentFolder(self.path, job)
+        self._current: h5py.File | None = None
+        self._closed = False
+        self._done: list[tuple[int, np.ndarray | None]] = [(0, None)]  # (frames so far, state) per checkpoint
+        for k in range(self._segments.count()):
+            try:
+                self._done.append(self._read_segment(k))
+            except (OSError, KeyError, ValueError):  # unreadable or inconsistent: redo from the one before
+                break
+        self.rollback(len(self._done) - 1)
+
+    def _read_segment(self, k: int) -> tuple[int, np.ndarray]:
+        """Finished segment ``k``'s frame count and state, checked against the layout (ValueError if off)."""
+        H, W = self._scene.height, self._scene.width
+        with h5py.File(self._segments.path(k), "r") as f:
+            n = int(f.attrs["n_frames"])
+            for g in _groups(f):
+                t = g["t"][...]
+                if len(t) != n or np.any(np.diff(t) <= 0) or not np.all(np.isfinite(t)):
+                    raise ValueError("frame times missing, out of order or not finite")
+                if g["T_wc"].shape != (n, 4, 4) or sorted(set(g) & set(IMAGE_FIELDS)) != sorted(self._fields):
+                    raise ValueError("poses or image fields off the layout")
+                for name in self._fields:
+                    if g[name].shape[:3] != (n, H, W):
+                        raise ValueError(f"{name} images of shape {g[name].shape}")
+            if (len(_groups(f)) == 2) != self._scene.stereo:
+                raise ValueError("camera groups off the rig")
+            return self._done[-1][0] + n, np.asarray(f.attrs["resume_state"])
+
+    @property
+    def checkpoints(self) -> int:
+        """Checkpoints the partial output holds (after a rollback, those it kept)."""
+        return len(self._done) - 1
+
+    @property
+    def resume_state(self) -> np.ndarray | None:
+        """The state saved with the checkpoint this writer continues from; None when it starts afresh."""
+        return self._done[-1][1]
 
     @property
     def n_frames(self) -> int:
-        """Frames in the file so far."""
-        return self._f["t"].shape[0]
+        """Frames written so far."""
+        return self._done[-1][0] + (self._current["t"].shape[0] if self._current is not None else 0)
+
+    def rollback(self, k: int) -> None:
+        """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and frame."""
+        if not 0 <= k <= self.checkpoints:
+            raise EtsimError(f"frames file {self.path}: no checkpoint {k} (it holds {self.checkpoints})")
+        self._discard_current()
+        self._segments.drop_from(k)
+        del self._done[k + 1 :]
+
+    def _discard_current(self) -> None:
+        """Drop the segment being written (its frames are past the last checkpoint)."""
+        if self._current is not None:
+            self._current.close()
+            self._segments.temp_path(self.checkpoints).unlink(missing_ok=True)
+        self._current = None
+
+    def _segment(self) -> h5py.File:
+        """The segment being written, opened on first use."""
+        if self._closed:
+            raise EtsimError(f"frames writer for {self.path} is already closed")
+        if self._current is None:
+            self._current = h5py.File(self._segments.temp_path(self.checkpoints), "w")
+            _create_datasets(self._current, self._scene, self._fields)
+        return self._current
 
     def append(self, frames: list[Frame]) -> None:
         """Append frames to every dataset of every view group."""
-        n0, n1 = self.n_frames, self.n_frames + len(frames)
-        groups = [self._f] if "right" not in self._f else [self._f, self._f["right"]]
-        for i, g in enumerate(groups):
+        f = self._segment()
+        n0 = f["t"].shape[0]
+        n1 = n0 + len(frames)
+        for i, g in enumerate(_groups(f)):
             views = [fr.views[i] for fr in frames]
             columns = {"t": np.array([fr.t for fr in frames]), "T_wc": np.stack([v.T_wc for v in views])}
-            for name in IMAGE_FIELDS:
-                if name in g:
-                    columns[name] = np.stack([getattr(v, name) for v in views])
+            for name in self._fields:
+                columns[name] = np.stack([getattr(v, name) for v in views])
             for name, values in columns.items():
                 g[name].resize(n1, axis=0)
                 g[name][n0:n1] = values
 
-    def truncate(self, n: int) -> None:
-        """Drop every frame after the first ``n`` (to line up with another file's checkpoint)."""
-        groups = [self._f] if "right" not in self._f else [self._f, self._f["right"]]
-        for g in groups:
-            for name in ("t", "T_wc", *IMAGE_FIELDS):
-                if name in g:
-                    g[name].resize(n, axis=0)
-
     def checkpoint(self, state: np.ndarray) -> None:
-        """Save ``state`` (the sim's, to resume from) with the frames so far, and flush to disk."""
-        self._f.attrs["resume_state"] = state
-        self._f.flush()
+        """Finish the current segment with ``state`` (the sim's, to resume from): a kill resumes here."""
+        f = self._segment()
+        n = f["t"].shape[0]
+        f.attrs.update(n_frames=n, resume_state=state)
+        f.close()
+        self._current = None
+        self._segments.commit(self.checkpoints)
+        self._done.append((self._done[-1][0] + n, np.asarray(state)))
 
     def close(self) -> Path:
-        """Finish the file: drop the resume state and rename the partial onto the output path."""
-        if "resume_state" in self._f.attrs:
-            del self._f.attrs["resume_state"]
-        self._f.close()
-        os.replace(self.partial, self.path)
+        """Merge the segments into the output path, atomically, and remove the partial output."""
+        f = self._segment()
+        f.close()
+        self._current = None
+        sources = [self._segments.path(k) for k in range(self.checkpoints)]
+        sources.append(self._segments.temp_path(self.checkpoints))
+        with self._segments.merged() as tmp, h5py.File(tmp, "w") as out:
+            _create_datasets(out, self._scene, self._fields)
+            out.attrs.update(width=self._scene.width, height=self._scene.height, job=self._job, **self._attrs)
+            if self._scene.stereo:
+                out.attrs["baseline"] = self._scene.baseline
+            for source in sources:
+                with h5py.File(source, "r") as seg:
+                    for g_out, g_in in zip(_groups(out), _groups(seg), strict=True):
+                        _append_copy(g_out, g_in, self._fields)
+        self._closed = True
         return self.path
 
     def abort(self) -> None:
-        """Close without finishing; the partial stays for a later resume."""
-        self._f.close()
+        """Close without finishing: the partial output stays for a resume, unless it holds no checkpoint."""
+        if self._closed:
+            return
+        self._discard_current()
+        if not self.checkpoints:
+            self._segments.remove()
+        self._closed = True
+
+    def discard(self) -> None:
+        """Close and delete the partial output: the next writer of the job starts afresh."""
+        self.abort()
+        self._segments.remove()
 
 
 def _create_datasets(f: h5py.File, scene: BuiltScene, fields: tuple[str, ...]) -> None:
@@ -145,19 +214,24 @@ def _create_datasets(f: h5py.File, scene: BuiltScene, fields: tuple[str, ...]) -
             )
 
 
-def _open_partial(partial: Path, job: str) -> h5py.File | None:
-    """Reopen a partial file of the same job to resume it, or return None (and delete a stale one)."""
-    if not partial.exists():
-        return None
-    try:
-        f = h5py.File(partial, "a")
-        if f.attrs.get("job") == job and "resume_state" in f.attrs:
-            return f
-        f.close()
-    except OSError:  # a file killed mid-write may be unreadable: start over
-        pass
-    partial.unlink()
-    return None
+def _groups(f: h5py.File) -> list[h5py.Group]:
+    """The view groups of a frames layout: the root, and ``right`` for a stereo rig."""
+    return [f] if "right" not in f else [f, f["right"]]
+
+
+def _append_copy(dst: h5py.Group, src: h5py.Group, fields: tuple[str, ...]) -> None:
+    """Append ``src``'s frames to ``dst``: times and poses by value, images as their compressed chunks."""
+    n0, n = dst["t"].shape[0], src["t"].shape[0]
+    for name in ("t", "T_wc"):
+        dst[name].resize(n0 + n, axis=0)
+        dst[name][n0:] = src[name][...]
+    for name in fields:
+        d, s = dst[name], src[name]
+        d.resize(n0 + n, axis=0)
+        zeros = (0,) * (s.ndim - 1)
+        for i in range(n):  # one frame per chunk, so a chunk's bytes move without decompressing
+            mask, chunk = s.id.read_direct_chunk((i, *zeros))
+            d.id.write_direct_chunk((n0 + i, *zeros), chunk, mask)
 
 
 def write_frames(stream: FrameStream, job: FramesJob, out_path: Path, *, flush_every: int = 100) -> Path:
