@@ -22,44 +22,33 @@ A feature is sent as valid at its group's first step (the query itself, 3D from 
 stereo match) and at the steps where one of its group's windows ends (:attr:`LearnedTracker.fresh`): the
 model's own estimates. Beside other groups, a group sends its windows' ends only where they share them
 (not its warm-up windows'): the VO fits each step's features against its keyframe's, and a step of one
-group's refined features alone fails against a keyframe of another's, becomes the reference at the
-predicted pose, and the groups then fail in turn. A new group's queries (those it detected, not those it
-took over) are sent at its first step, one tracker step after a shared window end, alone: they share no
-id with the VO's keyframe, which takes them in at the predicted pose
+group's refined features alone would fail against a keyframe of another's, become the reference at the
+predicted pose, and the groups would then fail in turn. A new group's queries (those it detected, not
+those it took over) are sent at its first step, one tracker step after a shared window end, alone: they
+share no id with the VO's keyframe, which takes them in at the predicted pose
 (:class:`~etsim.vo.odometry.FeatureOdometry`), so the next shared end fits the old and the new features
-together. Before, they went unsent, and in `office` the first re-detection's next shared end held 3-4
-features the keyframe knew among 25: its fit failed in 11 of 12 episodes, and the 24 steps of prediction it
-put into the pose were most of the drift that features as exact as the oracle's, sent as the agent sends
-them, still made (0.97 % over 12 logged episodes; 0.27 % with the queries in the keyframe). In
-`office` (6 closed-loop episodes of 4 s, stride 3) groups out of phase fitted 50 of about 118 sending
-steps, with 600 of the 960 steps predicted in gaps of up to 93 steps; in phase, 42 of 56 and 400
-steps, and with re-detection at 0.75 (:data:`DEFAULT_REDETECT_BELOW`) 51 of 56 and 130 steps. Between
-them the tracker holds extrapolations, ``w/2`` steps of motion ahead of the evidence, and until the
-first refinement only the queries' positions, which would tell the VO that nothing moved; the VO
-predicts those steps and fits the next window's estimates against its keyframe.
-In `office` (3 closed-loop episodes of 4 s, stage-9 weights, 24 queries) the extrapolated steps'
-features were 8 px from the truth (median first-sight error), the refined ones' 2 px. A mono+depth
-feature's depth is the step's depth map at the refined pixel and a stereo feature's the NCC match of the
-step's event images there (``depth_from="sensor"``): the model's own depth estimate took the same
-episodes' mean drift from 30 % to 184 %. A stereo tracker needs events to match the queries, so the first
-group starts at the first step, not at reset.
+together instead of the few old ones the keyframe knows. Between window ends the tracker holds
+extrapolations, ``w/2`` steps of motion ahead of the evidence, and until the first refinement only the
+queries' positions, which would tell the VO that nothing moved; the VO predicts those steps and fits the
+next window's estimates against its keyframe. A mono+depth feature's depth is the step's depth map at the
+refined pixel and a stereo feature's the NCC match of the step's event images there
+(``depth_from="sensor"``), which is far closer than the model's own depth estimate. A stereo tracker
+needs events to match the queries, so the first group starts at the first step, not at reset.
 
 The tracker steps once per ``stride`` env steps, on the SBT-Max of those observations merged
 (:func:`~etsim.events.representations.merge_sbt_max`, observation by observation; how training's
-``time_strides: [1, 2]`` shows the model a faster camera); the env steps between send no feature. The
-demo's features move 0.66 px per 240 Hz step (median) under the pilot's smooth correction, slower than
-most of the training motion (small's tracks: median 2.8 px per step), and there the model under-follows:
-on small's test split its steps of under 1.5 px came out 9-35 % short along x and y, those of 1.5 px and
-more along x within 2 %. At stride 4 they move about 2.6 px per tracker step, and the model's windows run
-a quarter as often.
+``time_strides: [1, 2]`` shows the model a faster camera); the env steps between send no feature. Under
+the pilot's smooth correction the features move well under the training motion per env step, and the
+model follows steps under about 1.5 px short, so a tracker step spans several env steps, and the model's
+windows run that much less often.
 
-The bundled scenes' features move 0.05-0.94 px per env step, so no fixed stride serves them all
-(`office` drifts 86 % at stride 8, `tabletop` and `objects` lag at 4; docs/closed-loop-log.md). By
+The bundled scenes' features move 0.05-0.94 px per env step, so no fixed stride serves them all. By
 default (``stride=None``) the stride adapts: 8 from reset, then at each window end all groups share,
 ``round(1.5 px / v)`` within 4..8 (:data:`STRIDE_RANGE`, :data:`TARGET_STEP_PX`), with ``v`` the median
 speed of the features alive at this and the previous shared end, from the model's own estimates. A
 change applies from the next tracker step on, so a window may hold steps of two lengths: the tracker
 extrapolates its new steps by their times (``etsim.train.windows.extrapolate_half``), not their index.
+The measurements behind these choices are in docs/experiments.md.
 """
 
 from __future__ import annotations
@@ -93,31 +82,21 @@ DEFAULT_CHECKPOINTS = {
     True: CHECKPOINT_DIR / "small_stereo" / "model.pt",
 }
 TRAIN_CONFIGS = {False: "small_mono", True: "small_stereo_from_mono"}
-#: Features the agent tracks by default (the paper tracks 20 points per sequence). In `office` (6 closed-loop
-#: episodes of 4 s, stage-9 weights) 32 drifted 23 % on average and lasted 421 steps, 24 drifted 32 % and
-#: lasted 304, at about the same agent time (5.4-5.8 and 5.3 s per sim second).
+#: Features the agent tracks by default (the paper tracks 20 points per sequence): enough for the VO's
+#: 8-inlier minimum after losses, and no more, since more did not lower the drift in every scene
+#: (docs/experiments.md).
 DEFAULT_QUERIES = 32
 #: The best fixed number of env steps per tracker step in `office` (module docstring), the adaptive stride's
-#: least. In `office` (6 closed-loop episodes of 4 s, stage-9 weights,
-#: the pilot's 0.25 s correction) strides 1, 2, 3 and 4 drifted 27.4, 12.8, 11.0 and 12.4 % on average
-#: with the groups out of phase; in phase (re-detection at 0.75, another machine) strides 3, 4 and 5 drifted
-#: 6.4, 4.8 and 5.7 %; on `tabletop` (3 episodes; they prompted the larger strides, `office` chose among
-#: them) strides 2-6 drifted 19.2, 10.1, 6.8, 5.4 and 5.3 %.
+#: least (docs/experiments.md, the closed-loop agent).
 DEFAULT_STRIDE = 4
-#: The adaptive stride's bounds (``stride=None``, the default), and why it aims at :data:`TARGET_STEP_PX`.
-#: The least is :data:`DEFAULT_STRIDE`, what `office` chose; the most the best fixed stride on `tabletop`
-#: (6 episodes: strides 6, 8 drifted 5.18, 4.42 %; 12, 16 over 3: 26.7, 48.8 %). 1.5 px is where the model's
-#: steps stop coming out short (docs/training-log.md: per-step gain 0.79-0.86 under 1.5 px, 0.99-1.00
-#: above). The bundled scenes' features move 0.05-0.94 px per env step (docs/closed-loop-log.md). Against
-#: the fixed stride 4 (6 episodes each; the fixed stride's `yard` and `objects` over 3): 4.91 against
-#: 5.52 (`office`), 4.50 against 8.35 (`tabletop`), 6.08 against 6.26 (`yard`) and 7.44 against 23.99 %
-#: (`objects`) drift.
+#: The adaptive stride's bounds (``stride=None``, the default): the least is :data:`DEFAULT_STRIDE`, what
+#: `office` needs; the most the best fixed stride on `tabletop`, whose features move slowest.
 STRIDE_RANGE = (DEFAULT_STRIDE, 8)
-#: The image motion (px) per tracker step that the adaptive stride aims at (see :data:`STRIDE_RANGE`).
+#: The image motion (px) per tracker step that the adaptive stride aims at: where the model's steps stop
+#: coming out short (its per-step gain is 0.79-0.86 below 1.5 px, 0.99-1.00 above).
 TARGET_STEP_PX = 1.5
-#: Re-detect when fewer than this share of the queries are alive. In `office` (6 closed-loop episodes of 4 s,
-#: stage-9 weights, groups in phase, stride 3) 0.5, 0.75 and 0.9 drifted 12.3, 7.4 and 9.0 % on average:
-#: at 0.5 the new group's first window end came when the old one had fewer features left than the VO needs.
+#: Re-detect when fewer than this share of the queries are alive: at 1/2 the new group's first window end
+#: comes when the old one has fewer features left in common with the VO's keyframe than the fit needs.
 DEFAULT_REDETECT_BELOW = 0.75
 #: Where the agent's features take their depth from (``ETraMambaAgent(depth_from=...)``).
 DEPTH_FROM = ("sensor", "model")
@@ -216,18 +195,14 @@ class ETraMambaAgent(Agent):
     Args:
         checkpoint: a model file of ``etsim train``; None: the shipped small one for the env's mode.
         max_features: the env's feature slots M.
-        n_queries: features tracked at most (at most ``max_features``). The model's cost grows with it:
-            24 points run at about 18 ms per step (agent alone, open loop, 2 threads) with the shipped
-            small model at 240 Hz on the 2-core CPU (benchmarks/env.py; 14 ms with the stage-4
-            weights, which do not re-read patches), enough for the VO's 8-inlier minimum after losses;
-            sending window ends only, 32 cost about what 24 did (:data:`DEFAULT_QUERIES`).
+        n_queries: features tracked at most (at most ``max_features``); the model's cost grows with it
+            (:data:`DEFAULT_QUERIES`).
         redetect_below: re-detect when fewer than this share of ``n_queries`` are alive.
         min_confidence: a refined feature under this confidence is lost.
         min_distance_px: least distance between two features (corner detection).
         border_px: features start this far inside the image and are lost closer than ``1`` px to its edge.
         max_groups: tracker instances at most. Each runs its own windows (plus warm-up windows at its
-            start), so a second one costs most of a first: in `office` (open loop, 2 s, 2 threads,
-            stage-4 weights) 14.8 ms per step with 2, 10.5 with 1. With 1, a re-detection restarts the
+            start), so a second one costs most of a first. With 1, a re-detection restarts the
             one tracker on the survivors and new corners, and until its first refinement (without warm-up
             windows ``w/2 - 1`` steps) no feature is valid; with 2 the older group's features cover those.
         max_depth_m: a feature farther than this is unusable.

@@ -35,8 +35,8 @@ class OracleNoise:
     - ``walk_px`` over ``walk_s`` (alone or on top of ``pixels``): each feature's pixel error is a
       Gaussian random walk that starts at zero where the feature is first sent and reaches a standard
       deviation of ``walk_px`` per axis after ``walk_s`` seconds (``walk_px * sqrt(dt / walk_s)`` per
-      ``dt``). A tracker's error against a feature's first sight grows like this (E-TraMamba's:
-      `docs/closed-loop-log.md`, session 30).
+      ``dt``). A tracker's error against a feature's first sight grows like this (E-TraMamba's does:
+      docs/experiments.md).
 
     With pixel noise the moved pixel gets the depth map's value there (mono+depth env; a feature moved off
     the image or onto a pixel without depth is not sent that step) or, in the stereo env, which has no

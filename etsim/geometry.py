@@ -1,4 +1,4 @@
-"""Frames, intrinsics and projections shared by every layer (DESIGN.md §2).
+"""Frames, intrinsics and projections shared by every layer (docs/design.md §2).
 
 Camera frames are OpenCV's (x right, y down, z forward); ``T_wc`` maps camera to world. MuJoCo
 cameras look along -z with y up, so ``R_wc_cv = R_wc_mj @ diag(1, -1, -1)``.

@@ -2,16 +2,13 @@
 
 Torch's vectorised ATen kernels, oneDNN (the convolutions) and MKL (the matrix products) each pick a code
 path for the CPU they run on, and the paths round differently. The closed loop is chaotic, so a last-bit
-change in the tracker's output makes another episode: the README's demo episode (`office`, seed 0) had
-E-TraMamba drift 3.875 % on an AVX2-only AMD EPYC VM and 6.341 % on an AVX-512 one. With ATen and oneDNN
-capped at AVX2 there it is 3.875 % again, at 1 thread or 2, and so are the README's 48 closed-loop
-episodes of that VM; KLT and the oracle, which use neither, gave the same numbers on both. The cap cost
-2-10 % of the shipped mono tracker's speed on the AVX-512 VM (4.49-4.69 against 3.95-4.27 ms per
-tracking step, alternating; `docs/tracker-latency-log.md`).
-MKL's path also depends on the vendor: ``MKL_ENABLE_INSTRUCTIONS`` caps it on Intel CPUs, but whether an
-Intel CPU then rounds as an AMD one does is not measured. OpenCV's IPP (its ``matchTemplate``, the stereo
-agents' row match) picks its own path too: on the AVX-512 VM KLT's stereo episodes came out of session
-27's AVX2 runs only with ``OPENCV_IPP=avx2`` (24.40 and 33.69 % against 21.28 and 34.47).
+change in the tracker's output makes another episode: with ATen and oneDNN capped at AVX2, an AVX-512 CPU
+gives the E-TraMamba episodes of an AVX2-only one, at 1 thread or 2; KLT and the oracle use neither. The
+cap costs 2-10 % of the shipped mono tracker's speed on an AVX-512 CPU (docs/experiments.md,
+reproducibility). MKL's path also depends on the vendor: ``MKL_ENABLE_INSTRUCTIONS`` caps it on Intel
+CPUs, but whether an Intel CPU then rounds as an AMD one does is not measured. OpenCV's IPP (its
+``matchTemplate``, the stereo agents' row match) picks its own path too, and ``OPENCV_IPP=avx2`` makes
+the stereo episodes of an AVX-512 CPU those of an AVX2 one.
 
 ``import etsim`` applies the cap (each variable only when it is not set already); ``ETSIM_NATIVE_KERNELS=1``
 leaves the libraries their own choice. Each library reads its variable at its first kernel, so neither

@@ -1,4 +1,4 @@
-"""Layers import only downward (DESIGN.md §1): parsed from the source, so no lazy import can hide a cycle."""
+"""Layers import only downward (docs/design.md §1): read from the source, so no lazy import hides a cycle."""
 
 from __future__ import annotations
 

@@ -2,8 +2,8 @@
 # test, from a seed no dataset uses (small 1, medium and evd 2, ci 0: a scene's seed is (seed, index), so
 # seed 2's first scenes would be medium's training scenes); 300 sequences in 77 scenes, 20 min on 2 cores.
 # small's own test split has 3 scenes with test sequences (13 sequences), too few to rank two trackers:
-# two sequences of fast motion over a repeating floor texture move the mean FA_5px by 0.06; 10 scenes (35
-# sequences) left every 5 px interval holding zero (README, tracking section). Keys: etsim/data/config.py.
+# two sequences of fast motion over a repeating floor texture move the mean FA_5px by 0.06
+# (docs/tracking-eval.md). Keys: etsim/data/config.py.
 name: small_test
 seed: 7
 train_scenes: 0

@@ -1,7 +1,7 @@
 # small_mono with the shift correlations at two more scales: 1 px cells out to +-3 px (sub-pixel evidence
 # for slow points) and 3 px cells out to +-9 px (fast points' first steps, beyond the +-6 px of the 2 px
-# cells). The shipped mono model (checkpoints/small_mono, stage 10) runs it. Stage 6
-# (configs/train/small_mono_multiscale.yaml) started it from small_mono's stage-5 weights, the new
+# cells). The shipped mono model (checkpoints/small_mono) runs it. Its recipe's stage 6
+# (configs/train/small_mono_multiscale.yaml) starts it from small_mono's stage-5 weights, the new
 # correlations' inputs at zero weight.
 mode: mono_depth
 backbone: mamba

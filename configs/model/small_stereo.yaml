@@ -1,6 +1,6 @@
 # CPU-sized E-TraMamba stereo: the paper's structure (tokens, 2 groups of 4 directional Mamba modules,
 # heads, K = 2, window 12) with narrower layers and a strided patch CNN that keeps a 4 x 4 grid (a global
-# pool does not learn to localise within the CPU budget: see checkpoints/README.md), on 2 CPU cores.
+# pool does not learn to localise within the CPU budget: docs/experiments.md), on 2 CPU cores.
 mode: stereo
 backbone: mamba
 d_model: 64
@@ -21,5 +21,5 @@ head_hidden: 64
 affine_hidden: 32
 # Beyond the paper: the 7 x 7 shift correlations of consecutive steps' event patches (+-6 px at 2 px cells)
 # beside its scalar rho, the displacement evidence KLT aligns event frames with. On the held-out scenes,
-# tracked whole, stage 1 reached a lower 2D error with them (README, E-TraMamba); paper_* keep rho alone.
+# tracked whole, the model reaches a lower 2D error with them (docs/experiments.md); paper_* keep rho alone.
 shift_radius: 3

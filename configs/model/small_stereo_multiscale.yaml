@@ -1,7 +1,7 @@
 # small_stereo with the shift correlations at two more scales, as small_mono_multiscale: 1 px cells out to
 # +-3 px (sub-pixel evidence for slow points) and 3 px cells out to +-9 px (fast points' first steps, beyond
-# the +-6 px of the 2 px cells). A tried stage 4 (configs/train/small_stereo_fast.yaml, not shipped)
-# started it from small_stereo's stage-3 weights, the new correlations' inputs at zero weight.
+# the +-6 px of the 2 px cells). A probe (configs/train/small_stereo_fast.yaml, not shipped) starts it
+# from small_stereo's stage-3 weights, the new correlations' inputs at zero weight.
 mode: stereo
 backbone: mamba
 d_model: 64
@@ -22,6 +22,6 @@ head_hidden: 64
 affine_hidden: 32
 # Beyond the paper: the 7 x 7 shift correlations of consecutive steps' event patches (+-6 px at 2 px cells)
 # beside its scalar rho, the displacement evidence KLT aligns event frames with. On the held-out scenes,
-# tracked whole, stage 1 reached a lower 2D error with them (README, E-TraMamba); paper_* keep rho alone.
+# tracked whole, the model reaches a lower 2D error with them (docs/experiments.md); paper_* keep rho alone.
 shift_radius: 3
 extra_shifts: [[3, 1], [3, 3]]

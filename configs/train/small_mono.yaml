@@ -1,8 +1,9 @@
-# Stage 1 of the shipped small mono model (checkpoints/small_mono_stage1; the shipped one is stage 10,
-# checkpoints/small_mono, from configs/train/small_mono_whole.yaml): trained on the CPU on the generated 'small' dataset
-# (etsim dataset generate --config small --out out/datasets/small). Validation: the last 3 train scenes.
-# CPU budget, so not the paper's optimiser settings: lr 1e-3 (not 1e-4) and batch 4 (not 16), i.e. 4x the
-# optimiser steps for the same compute; at batch 16 the first 56 steps did not move the validation error.
+# Stage 1 of the shipped mono+depth model (into checkpoints/small_mono_stage1; the recipe ends in
+# checkpoints/small_mono, docs/model-and-training.md): single windows from the truth on the generated
+# 'small' dataset (etsim dataset generate --config small --out out/datasets/small). Validation: the last 3
+# train scenes. CPU budget, so not the paper's optimiser settings: lr 1e-3 (not 1e-4) and batch 4 (not
+# 16), i.e. 4x the optimiser steps for the same compute; at batch 16 the first 56 steps do not move the
+# validation error.
 model: small_mono
 dataset: out/datasets/small
 epochs: 35

@@ -1,9 +1,9 @@
-# Stage 7 of the small mono model: the stage-6 weights (checkpoints/small_mono_stage6, from
-# configs/train/small_mono_multiscale.yaml) trained 12 epochs on the 64 scenes of `medium`, every sequence
-# both as recorded and at twice its speed (time_strides: every 2nd step, the events of both steps merged),
-# unrolled with the warm-up windows and resample. Why: on small's test split the stage-6 model loses 25 of
-# the 85 tracks that move over 5 px in their first step at that step (KLT 2), and medium's training
-# tracks move over 5 px per step in 19 % of cases against the test split's 41 %.
+# Stage 7 of the shipped mono+depth model (into checkpoints/small_mono_stage7): the stage-6 weights
+# (checkpoints/small_mono_stage6, from configs/train/small_mono_multiscale.yaml) trained 12 epochs on the
+# 64 scenes of `medium`, every sequence both as recorded and at twice its speed (time_strides: every 2nd
+# step, the events of both steps merged), unrolled with the warm-up windows and resample. Why: the model
+# loses fast points most, and medium's training tracks move over 5 px per step in 19 % of cases against
+# 41 % in small's test split.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

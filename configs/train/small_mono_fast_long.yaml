@@ -1,9 +1,8 @@
-# Stage 8 of the small mono model: the stage-7 weights (checkpoints/small_mono_stage7, from
-# configs/train/small_mono_fast.yaml) trained 14 epochs more the same way (every `medium` sequence as
-# recorded and at twice its speed), the learning rate restarted at 1e-4, as stage 4 restarted stage 3.
-# Why: stage 7's 12 epochs took small's test FA_5px 0.586 -> 0.605 with the validation error still falling
-# (2.5 -> 1.96 px), and the closed-loop env's features move 4 px per step (median; 90 %: 5.8), where the
-# model loses most tracks.
+# Stage 8 of the shipped mono+depth model (into checkpoints/small_mono_stage8): the stage-7 weights
+# (checkpoints/small_mono_stage7, from configs/train/small_mono_fast.yaml) trained 14 epochs more the same
+# way (every `medium` sequence as recorded and at twice its speed), the learning rate restarted at 1e-4,
+# as stage 4 restarts stage 3. Why: the validation error still falls at the end of stage 7, and the
+# closed-loop env's features move 4 px per step (median; 90 %: 5.8), where the model loses most tracks.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

@@ -1,7 +1,7 @@
-# Stage 9 of the small mono model (checkpoints/small_mono_stage9; shipped until session 28): the stage-8 weights
+# Stage 9 of the shipped mono+depth model (into checkpoints/small_mono_stage9): the stage-8 weights
 # (checkpoints/small_mono_stage8, from configs/train/small_mono_fast_long.yaml) trained 12 epochs more the
 # same way (every `medium` sequence as recorded and at twice its speed), the learning rate restarted at
-# 1e-4. Why: stage 8 took small's test FA_5px 0.605 -> 0.638 with the validation error still falling.
+# 1e-4. Why: the validation error still falls at the end of stage 8.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

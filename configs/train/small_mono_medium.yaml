@@ -1,10 +1,9 @@
-# Stage 3 of the shipped small mono model (checkpoints/small_mono_stage3; stage 4, from
-# configs/train/small_mono_medium_long.yaml, is checkpoints/small_mono_stage4): the stage-2 weights
+# Stage 3 of the shipped mono+depth model (into checkpoints/small_mono_stage3): the stage-2 weights
 # (checkpoints/small_mono_stage2, from configs/train/small_mono_unrolled.yaml) trained on, unrolled with
 # the warm-up windows as in stage 2, over the 64 training scenes of the `medium` dataset
-# (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Stage 2's
-# validation error had flattened while its training loss kept falling (mono: train 5.9, val 12.8): more
-# scenes, not more epochs. Validation: medium's last 3 scenes, tracked whole.
+# (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Why: on
+# small's scenes the validation error flattens while the training loss keeps falling: more scenes, not
+# more epochs. Validation: medium's last 3 scenes, tracked whole.
 model: small_mono
 dataset: out/datasets/medium
 init_from: checkpoints/small_mono_stage2/model.pt

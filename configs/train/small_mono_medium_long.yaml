@@ -1,8 +1,8 @@
-# Stage 4 of the shipped small mono model (checkpoints/small_mono_stage4): the stage-3 weights
+# Stage 4 of the shipped mono+depth model (into checkpoints/small_mono_stage4): the stage-3 weights
 # (checkpoints/small_mono_stage3, from configs/train/small_mono_medium.yaml) trained 30 epochs more on the
-# same 64 scenes of the `medium` dataset, unrolled with the warm-up windows. Stage 3's 12 epochs (564
-# steps) ended with the training loss at the validation loss (8.6 vs 8.4) and the validation error still
-# falling: longer, not yet more scenes. Validation: medium's last 3 scenes, tracked whole.
+# same 64 scenes of `medium`, unrolled with the warm-up windows, the learning rate restarted. Why: at the
+# end of stage 3 the training loss is at the validation loss and the validation error still falls:
+# longer, not yet more scenes. Validation: medium's last 3 scenes, tracked whole.
 model: small_mono
 dataset: out/datasets/medium
 init_from: checkpoints/small_mono_stage3/model.pt

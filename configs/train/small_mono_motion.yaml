@@ -1,10 +1,8 @@
-# Stage 10 probe of the small mono model: the stage-9 weights (checkpoints/small_mono_stage9) trained 12 epochs
-# more as stage 9 was (every `medium` sequence as recorded and at twice its speed, the learning rate
-# restarted at 1e-4), with an L1 loss on each step's 2D motion beside the paper's terms. Why: stage 9
-# follows small steps short (small's test split: per-step gain 0.79-0.86 for steps under 1.5 px, KLT
-# 0.97-1.02), which the position terms hardly see (docs/training-log.md).
-# Result (35 min, kept epoch 7, validation 1.74 px): test FA_5px 0.675 against stage 9's 0.677, the y
-# gain as before (0.73-0.89); not kept (docs/training-log.md).
+# A probe from the stage-9 weights, not part of the recipe (docs/experiments.md): 12 epochs more as stage 9
+# (every `medium` sequence as recorded and at twice its speed, the learning rate restarted at 1e-4), with
+# an L1 loss on each step's 2D motion beside the paper's terms. Why: the model follows small steps short
+# (a per-step gain of 0.79-0.86 for steps under 1.5 px, KLT 0.97-1.02), which the position terms hardly
+# see.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

@@ -1,10 +1,10 @@
-# Stage 6 of the small mono model: the stage-5 weights (checkpoints/small_mono_stage5, from
-# configs/train/small_mono_resample.yaml) with shift correlations at two more scales
-# (configs/model/small_mono_multiscale.yaml: 1 px cells to +-3 px, 3 px cells to +-9 px), whose inputs
-# start at zero weight, trained 16 epochs on the 64 scenes of `medium`, unrolled with the warm-up windows and
-# resample, as stage 5. Why: of the 85 tracks of small's test split that move more than 5 px in their first
-# step, the stage-5 model loses 25 at that step and 51 % by step 6 (KLT: 2 and 7 %); the 2 px cells of
-# the first correlation end at +-6 px, and they are coarse for the sub-pixel motion of slow points.
+# Stage 6 of the shipped mono+depth model (into checkpoints/small_mono_stage6): the stage-5 weights
+# (checkpoints/small_mono_stage5, from configs/train/small_mono_resample.yaml) with shift correlations at
+# two more scales (configs/model/small_mono_multiscale.yaml: 1 px cells to +-3 px, 3 px cells to +-9 px),
+# whose inputs start at zero weight, trained 16 epochs on the 64 scenes of `medium`, unrolled with the
+# warm-up windows and resample, as stage 5. Why: the stage-5 model loses fast points at their first step
+# (those moving more than 5 px in it) far more often than KLT; the 2 px cells of the first correlation
+# end at +-6 px, and they are coarse for the sub-pixel motion of slow points.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium

@@ -1,10 +1,9 @@
-# Stage 5 of the shipped small mono model (checkpoints/small_mono_stage5): the stage-4 weights
+# Stage 5 of the shipped mono+depth model (into checkpoints/small_mono_stage5): the stage-4 weights
 # (checkpoints/small_mono_stage4, from configs/train/small_mono_medium_long.yaml) trained 16 epochs more on
 # the same 64 scenes of `medium`, unrolled with the warm-up windows, with the patches re-read at every
 # iteration's estimates (resample: true; it has no weights of its own), so the second iteration sees
-# patches centred on the first one's estimate. Stage 4's weights run so at inference only already tracked
-# small's test split better (FA_5px 0.535 -> 0.550, streamed 0.275 -> 0.423). Validation: medium's last
-# 3 scenes, tracked whole.
+# patches centred on the first one's estimate. Why: the stage-4 weights run so at inference alone already
+# track the test split better. Validation: medium's last 3 scenes, tracked whole.
 model: small_mono
 resample: true
 dataset: out/datasets/medium

@@ -1,5 +1,5 @@
 # The Transformer ablation of the small mono model (checkpoints/small_mono_transformer), trained like
-# small_mono (configs/train/small_mono.yaml) but for 20 epochs: the CPU time left in its session.
+# small_mono (configs/train/small_mono.yaml) but for 20 epochs.
 model: small_mono_transformer
 dataset: out/datasets/small
 epochs: 20

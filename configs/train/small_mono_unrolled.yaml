@@ -1,4 +1,4 @@
-# Stage 2 of the shipped small mono model: the stage-1 weights (configs/train/small_mono.yaml ->
+# Stage 2 of the shipped mono+depth model: the stage-1 weights (configs/train/small_mono.yaml ->
 # checkpoints/small_mono_stage1) trained unrolled, i.e. on whole 24-step sequences through the tracker's
 # window schedule, each window starting from the model's own estimates (etsim.train.unroll), so it learns
 # to correct the drift it carries in from earlier windows; with the warm-up windows [0, 2), [0, 4) before

@@ -1,8 +1,9 @@
-# The shipped small stereo model (checkpoints/small_stereo): trained on the CPU on the generated 'small' dataset
-# (etsim dataset generate --config small --out out/datasets/small). Validation: the last 3 train scenes.
-# CPU budget, so not the paper's optimiser settings: lr 1e-3 (not 1e-4) and batch 4 (not 16), i.e. 4x the
-# optimiser steps for the same compute; at batch 16 the first 56 steps did not move the validation error.
-# 25 epochs (mono: 35): what the session's CPU time allowed.
+# Stage 1 of the earlier small stereo line (into checkpoints/small_stereo_stage1; the shipped stereo
+# model starts from the mono+depth model instead: configs/train/small_stereo_from_mono.yaml): single
+# windows from the truth on the generated 'small' dataset (etsim dataset generate --config small --out
+# out/datasets/small). Validation: the last 3 train scenes. CPU budget, so not the paper's optimiser
+# settings: lr 1e-3 (not 1e-4) and batch 4 (not 16), i.e. 4x the optimiser steps for the same compute; at
+# batch 16 the first 56 steps do not move the validation error. 25 epochs (mono: 35).
 model: small_stereo
 dataset: out/datasets/small
 epochs: 25

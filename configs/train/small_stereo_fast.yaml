@@ -1,10 +1,8 @@
-# A tried stage 4 of the small stereo model, not shipped: the stage-3 weights (checkpoints/small_stereo_stage3,
-# from configs/train/small_stereo_medium.yaml) given what took the mono model from test FA_5px 0.557 to
-# 0.677 in stages 5-9, in one run: patches re-read at each refinement (resample), shift correlations at 1
-# and 3 px cells too (configs/model/small_stereo_multiscale.yaml; the new inputs start at zero weight) and
-# every `medium` sequence both as recorded and at twice its speed (time_strides), unrolled with the
-# warm-up windows. Why: stage 3 reached FA_5px 0.387 on small's test split against KLT's 0.647. It reached
-# 0.369 (40 min, 2 threads; validation 2D error 9.56 px at its best epoch against stage 3's 10.27).
+# A probe from stereo stage 3 (checkpoints/small_stereo_stage3), not part of the recipe
+# (docs/experiments.md): all of mono's stages 5-9 in one run: patches re-read at each refinement
+# (resample), shift correlations at 1 and 3 px cells too (configs/model/small_stereo_multiscale.yaml; the
+# new inputs start at zero weight) and every `medium` sequence both as recorded and at twice its speed
+# (time_strides), unrolled with the warm-up windows.
 model: small_stereo_multiscale
 resample: true
 dataset: out/datasets/medium

@@ -1,13 +1,14 @@
-# Stereo stage 4: the small stereo model with the concat fusion (configs/model/small_stereo_concat.yaml)
-# started from the shipped mono+depth model's weights (stage 9, checkpoints/small_mono_stage9), which track 2D
-# far better than stereo's own stages 1-3 reached (validation 1.74 px against 10.27 px). Everything but
-# the disparity head carries over (etsim.train.transfer: the patch CNN without the depth channel, the
-# correlation MLP without the depth-motion column, the fusion with the right view's columns at zero, the
-# backbone, the x, y and confidence heads). Then trained as mono's stages 7-9: `medium`, unrolled with
-# the warm-up windows, patches re-read at each refinement, every sequence at 1x and 2x speed. The
-# disparity at the queries starts 0.3 px from the truth (disparity_noise_px), about what the tracker's
-# stereo match gives there (on small's test split its median error is 0.16 px, 90 % under 0.62 px): with
-# the default 1 px the disparity head learned to move good matches by about 1.3 px.
+# Stage 4 of the shipped stereo model (into checkpoints/small_stereo_stage4): the small stereo model with
+# the concat fusion (configs/model/small_stereo_concat.yaml) started from the mono+depth model's stage-9
+# weights (checkpoints/small_mono_stage9), which track 2D far better than the earlier stereo line
+# (validation 1.74 px against 10.27 px). Everything but the disparity head carries over
+# (etsim.train.transfer: the patch CNN without the depth channel, the correlation MLP without the
+# depth-motion column, the fusion with the right view's columns at zero, the backbone, the x, y and
+# confidence heads). Then trained as mono's stages 7-9: `medium`, unrolled with the warm-up windows,
+# patches re-read at each refinement, every sequence at 1x and 2x speed. The disparity at the queries
+# starts 0.3 px from the truth (disparity_noise_px), about what the tracker's stereo match gives there
+# (its median error is 0.16 px, 90 % under 0.62 px): with the default 1 px the disparity head learns to
+# move good matches by about 1.3 px.
 model: small_stereo_concat
 resample: true
 dataset: out/datasets/medium

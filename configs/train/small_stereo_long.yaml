@@ -1,7 +1,7 @@
-# Stereo stage 5: stage 4's weights (checkpoints/small_stereo_stage4, from small_stereo_from_mono.yaml) trained 8
-# more epochs the same way with the learning rate restarted at 1e-4, as mono's stages 8 and 9 did. Why:
-# stage 4's validation disparity error was still falling at its last epoch (0.56 px), and its test 3D
-# (TFR_0.10m 0.114) is what trails klt+stereo (0.343).
+# Stage 5, the last, of the shipped stereo model (into checkpoints/small_stereo): stage 4's weights
+# (checkpoints/small_stereo_stage4, from small_stereo_from_mono.yaml) trained 8 more epochs the same way
+# with the learning rate restarted at 1e-4, as mono's stages 8 and 9. Why: the validation disparity error
+# still falls at the end of stage 4, and the model's 3D trails klt+stereo's.
 model: small_stereo_concat
 resample: true
 dataset: out/datasets/medium

@@ -1,9 +1,9 @@
-# Stage 3 of the shipped small stereo model (checkpoints/small_stereo): the stage-2 weights
+# Stage 3 of the earlier small stereo line (into checkpoints/small_stereo_stage3): the stage-2 weights
 # (checkpoints/small_stereo_stage2, from configs/train/small_stereo_unrolled.yaml) trained on, unrolled with
 # the warm-up windows as in stage 2, over the 64 training scenes of the `medium` dataset
-# (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Stage 2's
-# validation error had flattened while its training loss kept falling (mono: train 5.9, val 12.8): more
-# scenes, not more epochs. Validation: medium's last 3 scenes, tracked whole.
+# (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Why: on
+# small's scenes the validation error flattens while the training loss keeps falling: more scenes, not
+# more epochs. Validation: medium's last 3 scenes, tracked whole.
 model: small_stereo
 dataset: out/datasets/medium
 init_from: checkpoints/small_stereo_stage2/model.pt

@@ -2,7 +2,7 @@
 
 Keys ``trajs_2d``, ``trajs_3d``, ``valids``, ``visibs``, ``intrinsics``, ``extrinsics``, in this
 project's conventions (OpenCV camera, ``extrinsics`` = world-to-camera). PointOdyssey's own files use
-a flipped camera (../shared/notes/tracking-metrics.md §4): a loader that undoes it must not here.
+a flipped camera (docs/design.md §3): a loader that undoes it must not here.
 """
 
 from __future__ import annotations

@@ -139,7 +139,7 @@ class EpisodeLog:
         path = Path(path)
         try:
             with np.load(path, allow_pickle=False) as data:
-                # a field with a default (one that logs of earlier builds lack) may be missing
+                # a field with a default (one that older logs lack) may be missing
                 names = [f.name for f in fields(cls) if f.name in data or f.default is MISSING]
                 values = {name: data[name] for name in names}
         except KeyError as err:

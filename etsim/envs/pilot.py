@@ -7,9 +7,9 @@ the true rig pose, ``T_true(t_{k+1}) = T_true_k @ D``. With a perfect estimate t
 reference exactly; an estimation error moves the real camera off it. Open loop replays the trajectory.
 
 That law corrects the whole estimated offset in one step (deadbeat, ``correction_time_s: 0``): a VO
-correction of 2 cm or 1 deg becomes a 4 ms lunge of the rig, which no rig with inertia makes (in
-`office`, an agent fitted every 6th step had its rig commanded at the 3 m/s speed cap on 94 % of the
-steps, where the path flies 0.4 m/s; README, closed-loop VO). With ``correction_time_s`` ``tau > 0``
+correction of 2 cm or 1 deg becomes a 4 ms lunge of the rig, which no rig with inertia makes, and an
+agent fitted every few steps has its rig commanded at the speed caps most of the time
+(docs/experiments.md). With ``correction_time_s`` ``tau > 0``
 the pilot instead flies the reference's own step ``inv(T_ref(t_k)) @ T_ref(t_{k+1})`` from where it
 believes it is, plus the share ``1 - exp(-dt / tau)`` of the estimated offset ``inv(T_est_k) @ T_ref(t_k)``:
 a first-order lag, so a constant estimation error still moves the real camera by that error, over a few

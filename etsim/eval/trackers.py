@@ -47,7 +47,7 @@ class Sensor:
     """What a tracker is told once: left intrinsics ``K`` (3, 3), image size, stereo ``baseline`` in m.
 
     ``baseline`` None means a mono camera (with or without depth maps); stereo is rectified with the right
-    camera at +baseline along the left camera's x (DESIGN.md §2).
+    camera at +baseline along the left camera's x (docs/design.md §2).
     """
 
     K: np.ndarray

@@ -1,4 +1,4 @@
-"""Smooth 6-DoF trajectories for the camera rig and for moving bodies (DESIGN.md §2).
+"""Smooth 6-DoF trajectories for the camera rig and for moving bodies (docs/design.md §2).
 
 Poses are (4, 4) float64 ``T_wb`` (body -> world, world z up). For the camera rig the body frame is the
 OpenCV camera frame (x right, y down, z forward). ``twist(t)`` returns the world-frame velocity of the

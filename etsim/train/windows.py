@@ -17,13 +17,13 @@ sequences instead, for unrolled training through the tracker's schedule (:func:`
 Augmentations, and why: point subsets and orders (points have no order, and the spatial scans must not
 learn one); random init noise (the previous window is never exact); for mono+depth a horizontal flip of
 the whole window (events, depth, template, positions, intrinsics and 3D points), which doubles the motion
-directions seen. Two options, off by default, that the stage-10 runs tried and did not keep (README):
-``transpose``, for mono+depth a whole batch with x and y swapped (:func:`transpose_batch`), since the
-generated scenes move the image almost only sideways (small's training tracks: median 2.8 px per step
-along x, 0.4 along y) and a model trained on them follows vertical motion a step late; ``flip_vertical``,
-in either mode, the whole window upside down, since only the horizontal flip made the data symmetric and
-the then shipped mono model (stage 9) drifts along its own -y on small's test split (0.6 px by steps 4-12,
-1.1 px by 13-99), whichever image axis it tracks. Stereo is neither flipped left-right nor transposed: a
+directions seen. Two options, off by default (tried on the shipped mono model and not kept:
+docs/experiments.md): ``transpose``, for mono+depth a whole batch with x and y swapped
+(:func:`transpose_batch`), since the generated scenes move the image almost only sideways (small's
+training tracks: median 2.8 px per step along x, 0.4 along y) and a model trained on them follows
+vertical motion a step late; ``flip_vertical``, in either mode, the whole window upside down, since only
+the horizontal flip makes the data symmetric and a model trained on it can drift along its own -y,
+whichever image axis it tracks. Stereo is neither flipped left-right nor transposed: a
 flipped rectified pair has its right camera on the left, a transposed one its baseline along the
 columns; upside down it stays rectified. A third, off by default, for stereo: ``disparity_shift_px``,
 the right view moved sideways by whole pixels, so that a disparity is not told by where in the image or
@@ -341,7 +341,7 @@ class TrainSequences(_CachedSequences):
     Each sequence is an item once per stride ``s`` of ``strides``: steps ``0, s, 2 s, ...``, each with the
     events since the previous one merged (:func:`~etsim.events.representations.merge_sbt_max`), the
     motion of a camera ``s`` times faster. Step 0 keeps its own one-step window (nothing earlier was
-    recorded). Why: the model loses fast points most (README, tracking evaluation), and the generated
+    recorded). Why: the model loses fast points most (docs/tracking-eval.md), and the generated
     scenes move slower on the whole than some test scenes.
     """
 
@@ -473,7 +473,7 @@ def _mirror(item: dict[str, torch.Tensor], axis: int) -> dict[str, torch.Tensor]
 def _shift_disparity(item: dict[str, torch.Tensor], shift: int) -> dict[str, torch.Tensor]:
     """The stereo window (or sequence) with its right view moved ``shift`` px left: disparity d -> d + shift.
 
-    Why: the disparities of the generated data cluster (README, tracking evaluation), and a model trained
+    Why: the disparities of the generated data cluster (docs/tracking-eval.md), and a model trained
     on them regresses towards them; moved, the same left/right patterns come with other disparities. The
     right events move by whole pixels (zeros enter at the edge), so they stay exact; the 3D targets scale
     by d / (d + shift), the depth ``fx b / (d + shift)`` the new disparities stand for at the same pixels

@@ -45,9 +45,8 @@ class OdometryConfig(StrictModel):
     - ``velocity_steps`` 12 (50 ms): the constant-velocity fallback is the motion from the oldest fitted
       pose of the last ``velocity_steps`` steps to the newest, per step. Over one step the two fits'
       errors become the velocity whole, and every predicted step repeats them; over ``n`` steps 1/n of
-      them, at the cost of lagging an acceleration by about ``n/2`` steps. In `office` (3 closed-loop
-      episodes of 4 s) 12 against 1 took KLT's drift from 5.58 to 4.92 % and kept the E-TraMamba agent
-      going 732 steps in all against 275; the oracle's fits never fail, so its fallback never runs.
+      them, at the cost of lagging an acceleration by about ``n/2`` steps (docs/experiments.md). An
+      agent whose fits never fail (the oracle) never runs the fallback.
     """
 
     threshold_m: float = Field(0.02, gt=0)

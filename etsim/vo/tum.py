@@ -1,6 +1,6 @@
 """TUM trajectory text files (``t tx ty tz qx qy qz qw`` per line), the format ``evo_ape``/``evo_rpe`` read.
 
-Poses are camera-to-world ``T_wc`` (DESIGN.md §2); quaternions are Hamilton, scalar last as TUM writes
+Poses are camera-to-world ``T_wc`` (docs/design.md §2); quaternions are Hamilton, scalar last as TUM writes
 them (scipy's ``as_quat`` order), with ``qw >= 0``. Numbers are written as the shortest text that reads
 back to the same float64, so a round trip loses nothing but the quaternion conversion (~1e-16).
 """
