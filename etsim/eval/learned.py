@@ -43,8 +43,8 @@ class BlockPool:
 
     A block above glibc's mmap threshold (32 MiB; a small_mono tracker's event buffer is 130 MB at 346 x
     260) is mapped fresh for each new buffer, and each of its pages faults in on first write. The E-TraMamba
-    agent starts a tracker per re-detection: over a 2 s episode in `office` that was 200,000 page faults
-    and 0.36 s of copying steps in, 0.07 s with one pool for the agent's trackers.
+    agent starts a tracker per re-detection: without a pool a 2 s episode in `office` takes 200,000 page
+    faults and 0.36 s of copying steps in, with one pool for the agent's trackers 0.07 s.
     """
 
     def __init__(self) -> None:
