@@ -1,12 +1,18 @@
-"""Atomic file writes: a reader never sees a half-written file, and a killed job leaves no debris."""
+"""Atomic file writes: a reader never sees a half-written file, and a killed job leaves no debris.
+
+Also the lock that keeps two runs (and a killed run's surviving workers) out of one output folder.
+"""
 
 from __future__ import annotations
 
 import contextlib
+import fcntl
 import os
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
+
+from etsim.errors import EtsimError
 
 #: The process's umask, read once at import (Python has no getter; setting and restoring it is the
 #: idiom): ``mkstemp`` makes 0600 files, and a finished file gets the mode an ``open`` would have given.
@@ -46,3 +52,57 @@ def partial_path(path: str | os.PathLike) -> Path:
     """Where a resumable writer keeps ``path`` while it is being written: ``.<name>.partial`` beside it."""
     path = Path(path)
     return path.with_name(f".{path.name}.partial")
+
+
+@contextlib.contextmanager
+def run_lock(path: str | os.PathLike) -> Iterator[Path]:
+    """Hold the lock file ``path`` while a run writes into its folder; refuse while another holder lives.
+
+    ``flock`` locks die with the processes that hold them, so a lock file left by a killed run is taken
+    over at once. The run writes its PID into the file under an exclusive lock, then keeps the lock shared,
+    so that its worker processes take it too (:func:`share_lock`): a rerun's exclusive lock is refused
+    until the run and every one of its workers have exited. The descriptor is not inherited by children.
+    """
+    path = Path(path)
+    fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_CLOEXEC, 0o666)
+    try:
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            os.ftruncate(fd, 0)
+            os.write(fd, f"{os.getpid()}\n".encode())
+            # flock converts by unlocking first: another run may take it in between, and then this one stops
+            fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+        except BlockingIOError:
+            raise EtsimError(_held_message(path, fd)) from None
+        yield path
+    finally:
+        os.close(fd)
+
+
+def share_lock(path: str | os.PathLike) -> bool:
+    """Share the run's lock ``path`` until this process exits (a worker); False if a new run holds it."""
+    fd = os.open(path, os.O_RDWR | os.O_CLOEXEC)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+    except BlockingIOError:
+        os.close(fd)
+        return False
+    return True  # the descriptor stays open, and the lock held, for the life of the process
+
+
+def _held_message(path: Path, fd: int) -> str:
+    """Who holds the lock ``path``: the PID written there, and whether that run or only its workers live."""
+    text = os.pread(fd, 32, 0).decode(errors="replace").strip()
+    if not text.isdigit():
+        return f"{path}: locked by another run writing into {path.parent}; wait for it to end"
+    pid = int(text)
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return (
+            f"{path}: locked by the worker processes of PID {pid}, a run that has ended; "
+            f"wait for them to exit, then run again"
+        )
+    except PermissionError:
+        pass
+    return f"{path}: locked by PID {pid}, another run writing into {path.parent}; wait for it or stop it"

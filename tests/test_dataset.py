@@ -4,7 +4,12 @@ from __future__ import annotations
 
 import itertools
 import json
+import os
+import re
 import shutil
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import numpy as np
@@ -202,3 +207,219 @@ def test_no_bundled_test_scene_is_a_training_scene_of_another_config():
     leaked = {s: (seeds["test"][s], seeds["train"][s]) for s in seeds["test"].keys() & seeds["train"].keys()}
     assert not leaked
     assert len(seeds["test"]) == sum(c.test_scenes for c in configs)  # no two test scenes alike either
+
+
+# ------------------------------------------------------------------ kill -9, the folder's lock, repairs
+
+
+def _proc_stat(pid: int) -> tuple[str, int] | None:
+    """A process's state letter and parent PID from /proc, or None once it is gone."""
+    try:
+        stat = Path(f"/proc/{pid}/stat").read_text()
+    except (FileNotFoundError, ProcessLookupError):
+        return None
+    state, ppid = stat[stat.rindex(")") + 2 :].split()[:2]
+    return state, int(ppid)
+
+
+def _alive(pid: int) -> bool:
+    """Whether ``pid`` runs (a zombie waiting for its reaper has ended)."""
+    stat = _proc_stat(pid)
+    return stat is not None and stat[0] not in "ZX"
+
+
+def _children(pid: int) -> dict[int, str]:
+    """The live children of ``pid`` and their command lines."""
+    out = {}
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit() and (stat := _proc_stat(int(entry.name))) and stat[1] == pid:
+            try:
+                out[int(entry.name)] = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode()
+            except (FileNotFoundError, ProcessLookupError):
+                continue
+    return {p: cmd for p, cmd in out.items() if _alive(p)}
+
+
+def _tree(root: Path) -> dict[str, bytes]:
+    """Every file under ``root`` but the lock (it holds the last run's PID), by relative path."""
+    return {
+        str(p.relative_to(root)): p.read_bytes()
+        for p in sorted(root.rglob("*"))
+        if p.is_file() and p.name != gen.LOCK
+    }
+
+
+def _cli(*args: str) -> list[str]:
+    return [sys.executable, "-m", "etsim.cli.main", *args]
+
+
+ENV = {**os.environ, "PYTHONPATH": str(ROOT), "MUJOCO_GL": "egl"}
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_killed_parallel_generation_leaves_no_workers_and_reruns_to_the_same_bytes(dataset, tmp_path):
+    out = tmp_path / "ds"
+    cmd = _cli("dataset", "generate", "--config", "ci", "--out", str(out), "--workers", "2")
+    with open(tmp_path / "first.log", "wb") as log:
+        parent = subprocess.Popen(cmd, env=ENV, stdout=log, stderr=subprocess.STDOUT)
+    try:
+        deadline = time.monotonic() + 240
+        while len({p.parent for p in (out / "work").glob("*/.*.partial")}) < 2:  # both scenes under way
+            assert parent.poll() is None and time.monotonic() < deadline, (tmp_path / "first.log").read_text()
+            time.sleep(0.2)
+        children = _children(parent.pid)
+        workers = [p for p, cmd in children.items() if "spawn_main" in cmd]
+        assert len(workers) == 2, children
+        assert not list((out / "scenes").glob("*.json"))  # killed mid-run: no scene finished
+    finally:
+        parent.kill()
+        parent.wait()
+    deadline = time.monotonic() + 5
+    while any(_alive(p) for p in children) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not [p for p in children if _alive(p)], children  # the workers and the resource tracker
+    assert (out / gen.LOCK).read_text() == f"{parent.pid}\n"  # left behind, taken over below
+    rerun = subprocess.run(cmd, env=ENV, capture_output=True, text=True, timeout=600)
+    assert rerun.returncode == 0, rerun.stderr
+    assert (out / gen.LOCK).read_text().strip() not in ("", str(parent.pid))
+    assert json.loads((out / "manifest.json").read_text()) == json.loads(
+        (dataset / "manifest.json").read_text()
+    )
+    a, b = _tree(out), _tree(dataset)
+    assert sorted(a) == sorted(b) and "scenes/ci_0001.h5" in a  # no work folder, no temporary files
+    assert [name for name in a if a[name] != b[name]] == []
+    assert check_dataset(out) == []
+
+
+HOLD = """
+import fcntl, os, sys, time
+fd = os.open(sys.argv[1], os.O_RDWR | os.O_CREAT)
+fcntl.flock(fd, fcntl.LOCK_EX if sys.argv[2] == "run" else fcntl.LOCK_SH)
+if sys.argv[2] == "run":
+    os.ftruncate(fd, 0)
+    os.write(fd, str(os.getpid()).encode())
+print("held", flush=True)
+time.sleep(120)
+"""
+
+
+def _hold(lock: Path, mode: str) -> subprocess.Popen:
+    """A process that holds ``lock``: ``run`` exclusively, its PID written there; ``worker`` shared."""
+    p = subprocess.Popen([sys.executable, "-c", HOLD, str(lock), mode], stdout=subprocess.PIPE, text=True)
+    assert p.stdout.readline() == "held\n"
+    return p
+
+
+def test_a_live_lock_refuses_a_second_run_and_a_dead_runs_lock_is_taken_over(tmp_path, capsys):
+    out = tmp_path / "ds"
+    out.mkdir()
+    lock = out / gen.LOCK
+    args = ["dataset", "generate", "--config", "ci", "--out", str(out)]
+    holder = _hold(lock, "run")
+    try:
+        holder_pid = str(holder.pid)
+        assert main(args) == 2
+        assert capsys.readouterr().err == (
+            f"etsim: error: {lock}: locked by PID {holder_pid}, another run writing into {out}; "
+            "wait for it or stop it\n"
+        )
+    finally:
+        holder.kill()
+        holder.wait()
+    # A run that has ended, whose worker still lives: the lock file names the dead run's PID.
+    worker = _hold(lock, "worker")
+    try:
+        assert main(args) == 2
+        assert capsys.readouterr().err == (
+            f"etsim: error: {lock}: locked by the worker processes of PID {holder_pid}, a run that has "
+            "ended; wait for them to exit, then run again\n"
+        )
+    finally:
+        worker.kill()
+        worker.wait()
+    assert not (out / "manifest.json").exists() and not (out / "work").exists()  # refused before any work
+    from etsim.files import run_lock
+
+    with run_lock(lock):  # the stale lock of the dead PID is taken over
+        assert lock.read_text() == f"{os.getpid()}\n"
+        probe = "import fcntl, os, sys; fd = os.open(sys.argv[1], os.O_RDWR); fcntl.flock(fd, {})"
+        for mode, rc in (("fcntl.LOCK_EX | fcntl.LOCK_NB", 1), ("fcntl.LOCK_SH | fcntl.LOCK_NB", 0)):
+            run = subprocess.run([sys.executable, "-c", probe.format(mode), str(lock)], capture_output=True)
+            assert run.returncode == rc, run.stderr  # another run is kept out, this run's workers let in
+        with pytest.raises(EtsimError, match=rf"locked by PID {os.getpid()}, another run"):
+            with run_lock(lock):
+                pass
+
+
+def _recompute_checksum(root: Path, scene: str) -> None:
+    """Write the damaged scene file's checksum into its sidecar and the manifest, as a raced run left them."""
+    from etsim.data.scene_file import file_checksum
+
+    checksum = file_checksum(root / "scenes" / f"{scene}.h5")
+    for path in (root / "scenes" / f"{scene}.json", root / "manifest.json"):
+        entry = json.loads(path.read_text())
+        for e in [entry, *entry.get("scenes", {}).values(), *entry.get("sequences", [])]:
+            if e.get("file") == f"scenes/{scene}.h5":
+                e["checksum"] = checksum
+        path.write_text(json.dumps(entry, indent=1))
+
+
+def _damage(f, kind: str) -> None:
+    """Damage a scene file's events in place, as a raced or killed writer could."""
+    if kind == "truncated":
+        n = f["events/t"].shape[0]
+        for c in "xytp":
+            f[f"events/{c}"].resize((n // 2,))
+    elif kind == "no_duration":
+        del f.attrs["duration_us"]
+    elif kind == "x_outside":
+        f["events/x"][10] = f.attrs["width"]
+    else:  # two events of the right camera swapped in time
+        t = f["right/events/t"]
+        k = int(np.flatnonzero(np.diff(t[()]) > 0)[0])
+        t[k : k + 2] = t[k : k + 2][::-1]
+
+
+DAMAGES = {
+    "truncated": r"left events: ms_to_idx\[\d+\] = \d+, but \d+ of the \d+ events come before",
+    "no_duration": r"attribute 'duration_us' is missing",
+    "x_outside": r"left events: x, y or p outside the 128x96 image",
+    "t_disordered": r"right events: t is not in time order",
+}
+
+
+@pytest.mark.parametrize("damage", list(DAMAGES))
+def test_check_rejects_damaged_events_whose_checksum_matches(dataset, tmp_path, damage):
+    import h5py
+
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset, copy)
+    with h5py.File(copy / "scenes" / "ci_0001.h5", "r+") as f:
+        _damage(f, damage)
+    _recompute_checksum(copy, "ci_0001")
+    (problem,) = check_dataset(copy)
+    assert problem.startswith(str(copy / "scenes" / "ci_0001.h5")), problem
+    assert re.search(DAMAGES[damage], problem), problem
+
+
+def test_generate_remakes_a_scene_that_check_rejects_though_its_checksum_matches(dataset, tmp_path, capsys):
+    import h5py
+
+    copy = tmp_path / "ds"
+    shutil.copytree(dataset, copy)
+    victim, kept = copy / "scenes" / "ci_0001.h5", copy / "scenes" / "ci_0000.h5"
+    with h5py.File(victim, "r+") as f:
+        _damage(f, "truncated")
+    _recompute_checksum(copy, "ci_0001")
+    kept_mtime = kept.stat().st_mtime_ns
+    assert main(["dataset", "check", str(copy)]) == 2
+    capsys.readouterr()
+    generate_dataset(CI, copy, progress=False)
+    err = capsys.readouterr().err
+    assert re.fullmatch(
+        rf"etsim: ci_0001: generating it again: {re.escape(str(victim))}: left events: .*\n", err
+    )
+    assert kept.stat().st_mtime_ns == kept_mtime  # the sound scene is kept as it was
+    a, b = _tree(copy), _tree(dataset)
+    assert sorted(a) == sorted(b) and [name for name in a if a[name] != b[name]] == []
+    assert check_dataset(copy) == []

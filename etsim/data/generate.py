@@ -3,17 +3,25 @@
 Each task simulates a scene, tracks ground-truth points, selects windows by Algorithm 1 and writes
 the scene file; it depends on the config and the scene index alone. A scene is done when its
 ``scenes/<id>.h5`` and the sidecar ``scenes/<id>.json`` (its manifest entries, written last) both
-exist and agree on the checksum; ``manifest.json`` is rebuilt from the sidecars of the finished
-scenes after every run, so it never lists a half-written file.
+exist and agree on the checksum, and the file passes ``dataset check``'s tests (else it is made again);
+``manifest.json`` is rebuilt from the sidecars of the finished scenes after every run, so it never lists a
+half-written file. A run holds the folder's lock file (:data:`LOCK`) with its pool workers, which die with
+it: a rerun never races a killed run's workers.
 """
 
 from __future__ import annotations
 
+import ctypes
 import hashlib
 import json
 import multiprocessing
+import os
 import shutil
+import signal
 import subprocess
+import sys
+import threading
+import time
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
@@ -24,13 +32,14 @@ from tqdm import tqdm
 import etsim
 from etsim.config import dump_yaml
 from etsim.data.config import DatasetConfig
+from etsim.data.inspect import scene_problems
 from etsim.data.manifest import MANIFEST, MANIFEST_FORMAT
 from etsim.data.scene_file import SequenceData, file_checksum, sequence_key, write_scene_file
 from etsim.data.selection import select_sequences
 from etsim.errors import EtsimError
 from etsim.events.config import load_event_config
 from etsim.events.simulate import EVENT_FILES, TRACKING_FILE, SimulateJob, simulate
-from etsim.files import write_text_atomic
+from etsim.files import run_lock, share_lock, write_text_atomic
 from etsim.geometry import invert_pose
 from etsim.render.frame import CameraView
 from etsim.scene import build_scene
@@ -40,6 +49,10 @@ from etsim.scene.spec import SceneSpec
 from etsim.sim import SceneSim
 from etsim.threads import set_cpu_threads
 from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
+
+#: The lock file in the output folder, naming the PID of the run that writes there.
+LOCK = ".generate.lock"
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def code_version() -> str:
@@ -238,17 +251,19 @@ def config_digest(cfg: DatasetConfig) -> str:
 
 
 def finished_scenes(cfg: DatasetConfig, out: Path) -> dict[int, dict]:
-    """Scenes whose file and sidecar both exist and agree (the checksum is verified).
+    """Scenes whose file and sidecar both exist and agree, and whose file passes ``dataset check``.
 
     A sidecar that is not JSON is debris of an interrupted write elsewhere: its scene is made again. One
     of another config (a run killed before its manifest, then started with another ``--config`` on the
     same ``--out``) is an error, as a manifest of another config is; sidecars written before etsim
-    recorded the config are taken on the manifest's word (:func:`_check_same_config`).
+    recorded the config are taken on the manifest's word (:func:`_check_same_config`). A scene file that
+    ``dataset check`` would reject is made again, its sidecar and work folder removed first; each such
+    scene and its problem are printed to stderr.
     """
     done, digest = {}, config_digest(cfg)
     for index in range(cfg.n_scenes):
-        sidecar = out / "scenes" / f"{cfg.scene_id(index)}.json"
-        h5 = out / "scenes" / f"{cfg.scene_id(index)}.h5"
+        scene = cfg.scene_id(index)
+        sidecar, h5 = out / "scenes" / f"{scene}.json", out / "scenes" / f"{scene}.h5"
         if sidecar.is_file() and h5.is_file():
             try:
                 entry = json.loads(sidecar.read_text())
@@ -258,8 +273,14 @@ def finished_scenes(cfg: DatasetConfig, out: Path) -> dict[int, dict]:
                 continue
             if entry.get("config_sha256", digest) != digest:
                 raise EtsimError(f"{sidecar}: written by another dataset config; use a new --out folder")
-            if entry.get("checksum") == file_checksum(h5):
+            keys = [s.get("key") for s in entry.get("sequences", []) if isinstance(s, dict)]
+            problems = scene_problems(h5, entry.get("checksum", ""), keys, scene)
+            if not problems:
                 done[index] = entry
+            else:
+                tqdm.write(f"etsim: {scene}: generating it again: {problems[0]}", file=sys.stderr)
+                sidecar.unlink()
+                shutil.rmtree(out / "work" / scene, ignore_errors=True)
     return done
 
 
@@ -307,27 +328,28 @@ def generate_dataset(
     """Generate every unfinished scene of ``cfg`` into ``out``; write the manifest; return its path."""
     out = Path(out)
     (out / "scenes").mkdir(parents=True, exist_ok=True)
-    _check_same_config(cfg, out)
-    done = finished_scenes(cfg, out)
-    todo = [i for i in range(cfg.n_scenes) if i not in done]
-    args = [(cfg.model_dump_json(), i, str(out)) for i in todo]
-    bar = tqdm(
-        total=cfg.n_scenes,
-        initial=len(done),
-        desc=f"dataset {cfg.name}",
-        unit="scene",
-        disable=progress is False,
-    )
-    try:
-        for sidecar in _run_tasks(args, workers, ray_address):
-            done[int(sidecar["scene"].rsplit("_", 1)[1])] = sidecar
-            bar.update()
-            bar.set_postfix(sequences=sum(d["n_sequences"] for d in done.values()))
-    finally:
-        bar.close()
-        write_manifest(cfg, out, done)
-    shutil.rmtree(out / "work", ignore_errors=True)
-    return out / MANIFEST
+    with run_lock(out / LOCK):
+        _check_same_config(cfg, out)
+        done = finished_scenes(cfg, out)
+        todo = [i for i in range(cfg.n_scenes) if i not in done]
+        args = [(cfg.model_dump_json(), i, str(out)) for i in todo]
+        bar = tqdm(
+            total=cfg.n_scenes,
+            initial=len(done),
+            desc=f"dataset {cfg.name}",
+            unit="scene",
+            disable=progress is False,
+        )
+        try:
+            for sidecar in _run_tasks(args, workers, ray_address, out / LOCK):
+                done[int(sidecar["scene"].rsplit("_", 1)[1])] = sidecar
+                bar.update()
+                bar.set_postfix(sequences=sum(d["n_sequences"] for d in done.values()))
+        finally:
+            bar.close()
+            write_manifest(cfg, out, done)
+        shutil.rmtree(out / "work", ignore_errors=True)
+        return out / MANIFEST
 
 
 def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
@@ -344,7 +366,7 @@ def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
             raise EtsimError(f"{path}: written by another dataset config; use a new --out folder")
 
 
-def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iterable[dict]:
+def _run_tasks(args: list[tuple], workers: int, ray_address: str | None, lock: Path) -> Iterable[dict]:
     """Run the per-scene tasks: on Ray, in a process pool, or in this process; yield each sidecar."""
     if not args:
         return
@@ -352,7 +374,8 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
         yield from _run_on_ray(args, ray_address)
     elif workers > 1:
         ctx = multiprocessing.get_context("spawn")  # each worker makes its own GL context
-        with ctx.Pool(min(workers, len(args))) as pool:
+        initargs = (os.getpid(), str(lock))
+        with ctx.Pool(min(workers, len(args)), initializer=_init_worker, initargs=initargs) as pool:
             yield from pool.imap_unordered(_star, args)
             # The workers exit on their own: the with block's terminate() kills them, and a killed worker's
             # semaphores are left to the resource tracker, which warned of them after 2 of 3 runs.
@@ -361,6 +384,35 @@ def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iter
     else:
         for a in args:
             yield generate_one(*a)
+
+
+def _init_worker(parent: int, lock: str) -> None:
+    """A pool worker's start: it dies with its parent, and shares the run's lock while it lives.
+
+    A worker whose parent died before this ran (its parent is no longer ``parent``) exits at once, since
+    a rerun may own the folder by now.
+    """
+    _die_with_parent()
+    if not share_lock(lock) or os.getppid() != parent:
+        os._exit(1)
+
+
+def _die_with_parent() -> None:
+    """Have this process killed when its parent dies: by Linux's PR_SET_PDEATHSIG, elsewhere by a thread."""
+    if sys.platform.startswith("linux"):
+        libc = ctypes.CDLL(None, use_errno=True)
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
+            err = ctypes.get_errno()
+            raise OSError(err, f"prctl(PR_SET_PDEATHSIG): {os.strerror(err)}")
+    else:
+        threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True).start()
+
+
+def _exit_when_orphaned(parent: int) -> None:
+    """Poll the parent PID twice a second; exit the process the moment the parent is gone."""
+    while os.getppid() == parent:
+        time.sleep(0.5)
+    os._exit(1)
 
 
 def _star(a: tuple) -> dict:

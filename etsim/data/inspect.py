@@ -110,21 +110,26 @@ def check_dataset(root: Path) -> list[str]:
             f"rerun `etsim dataset generate` with the same --config and --out to finish it"
         )
     for scene, entry in manifest["scenes"].items():
-        path = root / entry["file"]
-        if not path.is_file():
-            problems.append(f"{path}: missing (scene {scene})")
-            continue
-        if file_checksum(path) != entry["checksum"]:
-            problems.append(f"{path}: checksum mismatch: truncated, corrupted or changed (scene {scene})")
-            continue
         keys = [s["id"].split("/", 1)[1] for s in manifest["sequences"] if s["scene"] == scene]
-        try:
-            with SceneFile(path) as f:
-                for key in keys:
-                    f.sequence(key)
-                f.events("left").close()
-                if f.stereo:
-                    f.events("right").close()
-        except EtsimError as err:
-            problems.append(str(err))
+        problems += scene_problems(root / entry["file"], entry["checksum"], keys, scene)
     return problems
+
+
+def scene_problems(path: Path, checksum: str, keys: list[str], scene: str) -> list[str]:
+    """One scene file's problems, as ``dataset check`` and ``generate`` (before it keeps a scene) test it."""
+    if not path.is_file():
+        return [f"{path}: missing (scene {scene})"]
+    if file_checksum(path) != checksum:
+        return [f"{path}: checksum mismatch: truncated, corrupted or changed (scene {scene})"]
+    try:
+        with SceneFile(path) as f:
+            if f.sequence_keys != sorted(keys):
+                return [f"{path}: holds sequences {f.sequence_keys}, but its entries list {sorted(keys)}"]
+            for key in keys:
+                f.sequence(key)
+            f.check_events("left")
+            if f.stereo:
+                f.check_events("right")
+    except EtsimError as err:
+        return [str(err)]
+    return []

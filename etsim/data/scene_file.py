@@ -160,6 +160,31 @@ class SceneFile:
             raise EtsimError(f"{self.path}: a mono scene has no right camera")
         return EventFile(self.path, "/" if camera == "left" else "right")
 
+    def check_events(self, camera: str = "left") -> None:
+        """Raise naming the file unless ``camera``'s events are in range, in order and as ms_to_idx says."""
+        self.events(camera).close()  # the layout and its attributes
+        g = self._f if camera == "left" else self._f["right"]
+        where = f"{self.path}: {camera} events"
+        try:
+            x, y, t, p = (g[f"events/{c}"][()] for c in "xytp")
+            ms_to_idx = g["ms_to_idx"][()]
+        except OSError as err:  # a corrupted chunk
+            raise EtsimError(f"{where}: unreadable data ({err})") from None
+        duration_us = int(g.attrs["duration_us"])
+        if len(t) and (x.max() >= self.width or y.max() >= self.height or p.max() > 1):
+            raise EtsimError(f"{where}: x, y or p outside the {self.width}x{self.height} image or {{0, 1}}")
+        if len(t) and (t[0] < 0 or t[-1] > duration_us or (np.diff(t) < 0).any()):
+            raise EtsimError(f"{where}: t is not in time order within [0, duration_us={duration_us}]")
+        if (len(ms_to_idx) - 1) * 1000 < duration_us:
+            raise EtsimError(f"{where}: ms_to_idx has {len(ms_to_idx)} entries, short of {duration_us} us")
+        expected = np.searchsorted(t, np.arange(len(ms_to_idx), dtype=np.int64) * 1000, side="left")
+        if not np.array_equal(ms_to_idx, expected):
+            k = int(np.flatnonzero(ms_to_idx != expected)[0])
+            raise EtsimError(
+                f"{where}: ms_to_idx[{k}] = {ms_to_idx[k]}, but {expected[k]} of the {len(t)} events "
+                f"come before {k} ms: events are missing or out of place"
+            )
+
     def close(self) -> None:
         """Close the file."""
         self._f.close()
