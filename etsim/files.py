@@ -48,6 +48,17 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> Path:
     return Path(path)
 
 
+def remove_temp_files(folder: str | os.PathLike) -> list[Path]:
+    """Delete the temporary files :func:`atomic_path` left in ``folder`` when killed; return their paths.
+
+    Only while no writer runs there (under :func:`run_lock`): a live writer's temporary file goes too.
+    """
+    removed = sorted(p for p in Path(folder).glob(".*.tmp*") if p.is_file())
+    for p in removed:
+        p.unlink()
+    return removed
+
+
 def partial_path(path: str | os.PathLike) -> Path:
     """Where a resumable writer keeps ``path`` while it is being written: ``.<name>.partial`` beside it."""
     path = Path(path)

@@ -267,6 +267,7 @@ def test_killed_parallel_generation_leaves_no_workers_and_reruns_to_the_same_byt
         while len({p.parent for p in (out / "work").glob("*/.*.partial")}) < 2:  # both scenes under way
             assert parent.poll() is None and time.monotonic() < deadline, (tmp_path / "first.log").read_text()
             time.sleep(0.2)
+        time.sleep(1)  # into the simulation
         children = _children(parent.pid)
         workers = [p for p, cmd in children.items() if "spawn_main" in cmd]
         assert len(workers) == 2, children
@@ -412,6 +413,7 @@ def test_generate_remakes_a_scene_that_check_rejects_though_its_checksum_matches
         _damage(f, "truncated")
     _recompute_checksum(copy, "ci_0001")
     kept_mtime = kept.stat().st_mtime_ns
+    (copy / "scenes" / ".ci_0001.h5.k9x2m1.tmp.h5").write_bytes(b"\x89HDF")  # a killed write's debris
     assert main(["dataset", "check", str(copy)]) == 2
     capsys.readouterr()
     generate_dataset(CI, copy, progress=False)

@@ -39,7 +39,7 @@ from etsim.data.selection import select_sequences
 from etsim.errors import EtsimError
 from etsim.events.config import load_event_config
 from etsim.events.simulate import EVENT_FILES, TRACKING_FILE, SimulateJob, simulate
-from etsim.files import run_lock, share_lock, write_text_atomic
+from etsim.files import remove_temp_files, run_lock, share_lock, write_text_atomic
 from etsim.geometry import invert_pose
 from etsim.render.frame import CameraView
 from etsim.scene import build_scene
@@ -273,7 +273,7 @@ def finished_scenes(cfg: DatasetConfig, out: Path) -> dict[int, dict]:
                 continue
             if entry.get("config_sha256", digest) != digest:
                 raise EtsimError(f"{sidecar}: written by another dataset config; use a new --out folder")
-            keys = [s.get("key") for s in entry.get("sequences", []) if isinstance(s, dict)]
+            keys = [s["key"] for s in entry.get("sequences", []) if isinstance(s, dict) and "key" in s]
             problems = scene_problems(h5, entry.get("checksum", ""), keys, scene)
             if not problems:
                 done[index] = entry
@@ -329,6 +329,8 @@ def generate_dataset(
     out = Path(out)
     (out / "scenes").mkdir(parents=True, exist_ok=True)
     with run_lock(out / LOCK):
+        for folder in (out, out / "scenes"):  # what a killed run's atomic writes left
+            remove_temp_files(folder)
         _check_same_config(cfg, out)
         done = finished_scenes(cfg, out)
         todo = [i for i in range(cfg.n_scenes) if i not in done]
