@@ -153,9 +153,11 @@ def test_killed_simulate_is_absent_then_resumes_to_identical_files(tmp_path, mon
     if kill_share > 0.5:  # it went on from a checkpoint rather than starting over
         assert resumed.renders < whole.renders - 4
         assert 0 < resumed.resumed_s < job.seconds  # what the summary's rates leave out
+        assert resumed.renders_before > 0
     else:
         assert resumed.resumed_s == whole.resumed_s == 0
     assert read_events(out / "events.h5").tobytes() == read_events(whole.paths[0]).tobytes()
+    assert (resumed.total_renders, resumed.total_events) == (whole.renders, whole.events)
     with h5py.File(out / "tracking.h5") as fa, h5py.File(whole.paths[-1]) as fb:
         for name in ("t", "T_wc", "depth"):
             np.testing.assert_array_equal(fa[name][:], fb[name][:])

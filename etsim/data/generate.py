@@ -141,8 +141,8 @@ def generate_one(cfg_json: str, index: int, out_dir: str) -> dict:
         "stereo": scene.stereo,
         "checksum": checksum,
         "n_sequences": len(sequences),
-        "renders": report.renders,
-        "events": report.events,
+        "renders": report.total_renders,
+        "events": report.total_events,
         "sequences": [
             {"key": sequence_key(k), "start": s.start, "length": s.length, "n_points": s.n_points}
             for k, s in enumerate(sequences)

@@ -74,6 +74,19 @@ class SimulateReport:
     wall_s: float = 0.0
     #: Sim time this run resumed from (0 for a fresh run): the counts and the wall time cover the rest.
     resumed_s: float = 0.0
+    #: Renders and events of the runs before the resume, as its checkpoint recorded them.
+    renders_before: int = 0
+    events_before: int = 0
+
+    @property
+    def total_renders(self) -> int:
+        """Renders behind the whole output, resumed runs included."""
+        return self.renders_before + self.renders
+
+    @property
+    def total_events(self) -> int:
+        """Events in the whole output, resumed runs included."""
+        return self.events_before + self.events
 
 
 def camera_seeds(seed: int, n: int) -> list[int]:
@@ -105,6 +118,8 @@ def simulate(
         else:
             t, k, ckpt = _restore(resume, stream, sensors)
             report.resumed_s = t
+            report.renders_before = int(resume[0]["renders_total"])
+            report.events_before = int(resume[0]["events_total"])
         try:
             _run(stream, sensors, writers, tracking, job, steps, t, k, ckpt, checkpoint_steps, report)
         except BaseException:
@@ -209,17 +224,24 @@ def _run(
             bar.update()
             if k % checkpoint_steps == 0 and k < len(steps):
                 ckpt += 1
-                _checkpoint(stream, sensors, writers, tracking, batch, tick.t, k, ckpt)
+                _checkpoint(stream, sensors, writers, tracking, batch, tick.t, k, ckpt, report)
                 batch = []
         tracking.append(batch)
 
 
-def _checkpoint(stream, sensors, writers, tracking, batch, t, k, ckpt) -> None:
+def _checkpoint(stream, sensors, writers, tracking, batch, t, k, ckpt, report) -> None:
     """Flush the tracking frames, then each event file with the state to resume from (left last)."""
     tracking.append(batch)
     sim_state = stream.sim.state(_STATE_SPEC)
     tracking.checkpoint(sim_state)
-    common = {"ckpt": np.array(ckpt), "t": np.array(t), "steps_done": np.array(k), "sim": sim_state}
+    common = {
+        "ckpt": np.array(ckpt),
+        "t": np.array(t),
+        "steps_done": np.array(k),
+        "sim": sim_state,
+        "renders_total": np.array(report.total_renders),
+        "events_total": np.array(report.total_events),
+    }
     for sensor, writer in reversed(list(zip(sensors, writers, strict=True))):
         pixel = {f"pixel_{name}": value for name, value in sensor.state_dict().items()}
         writer.checkpoint({**common, **pixel})
