@@ -239,7 +239,8 @@ def test_bad_input_to_the_commands(tmp_path, capsys):
     assert "afile" in capsys.readouterr().err
     with pytest.raises(SystemExit) as exited:  # argparse: usage and the error, status 2
         main(["render", "office", "--seconds", "0.01", "--seed", "-1", "--out", str(tmp_path)])
-    assert exited.value.code == 2 and "argument --seed: must be >= 0, got -1" in capsys.readouterr().err
+    expected = "argument --seed: must be an integer in [0, 2**63 - 1], got -1"
+    assert exited.value.code == 2 and expected in capsys.readouterr().err
     out = tmp_path / "zero_bound"
     with pytest.raises(SystemExit) as exited:  # refused before any output is opened
         main(["simulate", "office", "--seconds", "0.01", "--bound-px", "0", "--out", str(out)])

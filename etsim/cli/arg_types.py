@@ -5,12 +5,15 @@ from __future__ import annotations
 import argparse
 import math
 
+#: Largest seed: seeds are stored as int64 (HDF5 attributes, numpy arrays), so a larger one cannot be kept.
+MAX_SEED = 2**63 - 1
 
-def non_negative_int(text: str) -> int:
-    """An integer >= 0 (seeds: numpy's generators take no negative seed)."""
+
+def seed_int(text: str) -> int:
+    """A seed, an integer in ``[0, MAX_SEED]`` (numpy's generators take no negative seed)."""
     value = _parse(text, int)
-    if value < 0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value}")
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"must be an integer in [0, 2**63 - 1], got {value}")
     return value
 
 

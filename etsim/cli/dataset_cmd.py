@@ -7,10 +7,7 @@ import json
 import time
 from pathlib import Path
 
-from etsim.data.config import load_dataset_config
-from etsim.data.export import export_anno
-from etsim.data.generate import generate_dataset
-from etsim.data.inspect import check_dataset, dataset_stats, format_stats
+from etsim.cli.arg_types import positive_int
 from etsim.errors import EtsimError
 
 
@@ -25,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="ci, small, small_test, medium, medium2, evd, or a dataset config .yaml",
     )
     g.add_argument("--out", type=Path, required=True, help="dataset folder")
-    g.add_argument("--workers", type=int, default=1, help="scenes in parallel processes (default 1)")
+    g.add_argument("--workers", type=positive_int, default=1, help="scenes in parallel processes (default 1)")
     g.add_argument(
         "--ray", default=None, metavar="ADDRESS", help="run the scenes on Ray ('local' starts one)"
     )
@@ -45,6 +42,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run_generate(args: argparse.Namespace) -> None:
     """Generate the missing scenes, then print what the dataset holds."""
+    from etsim.data.config import load_dataset_config
+    from etsim.data.generate import generate_dataset
+
     cfg = load_dataset_config(args.config)
     start = time.perf_counter()
     path = generate_dataset(cfg, args.out, workers=args.workers, ray_address=args.ray)
@@ -56,11 +56,15 @@ def run_generate(args: argparse.Namespace) -> None:
 
 def run_stats(args: argparse.Namespace) -> None:
     """Print the statistics table."""
+    from etsim.data.inspect import dataset_stats, format_stats
+
     print(format_stats(dataset_stats(args.dir)))
 
 
 def run_check(args: argparse.Namespace) -> None:
     """Report every broken file, or that all are sound."""
+    from etsim.data.inspect import check_dataset
+
     problems = check_dataset(args.dir)
     if problems:
         raise EtsimError(f"{args.dir}: {len(problems)} problem(s):\n" + "\n".join(problems))
@@ -69,4 +73,6 @@ def run_check(args: argparse.Namespace) -> None:
 
 def run_export(args: argparse.Namespace) -> None:
     """Export one sequence."""
+    from etsim.data.export import export_anno
+
     print(f"wrote {export_anno(args.dir, args.sequence, args.out)}")

@@ -5,14 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from agents.etramamba import default_checkpoint
 from etsim.cli import eval_replay_cmd, eval_vo_cmd
-from etsim.data.manifest import load_manifest
-from etsim.eval.tables import ablation_table, comparison_table, motion_table, results_table
-from etsim.eval.tracking_eval import SequenceInputs, evaluate
-from etsim.files import write_text_atomic
-from etsim.viz.contact_sheet import write_png
-from etsim.viz.track_plot import track_plot
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -64,6 +57,14 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run_tracking(args: argparse.Namespace) -> None:
     """Evaluate (one PNG of tracks per sequence as it goes), write table.md and print it."""
+    from agents.etramamba import default_checkpoint
+    from etsim.data.manifest import load_manifest
+    from etsim.eval.tables import ablation_table, comparison_table, motion_table, results_table
+    from etsim.eval.tracking_eval import SequenceInputs, evaluate
+    from etsim.files import write_text_atomic
+    from etsim.viz.contact_sheet import write_png
+    from etsim.viz.track_plot import track_plot
+
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
 
     def draw(seq: SequenceInputs, preds: dict[str, dict]) -> None:

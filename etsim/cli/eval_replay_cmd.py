@@ -5,13 +5,12 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from etsim.envs.config import load_env_config
-from etsim.envs.replay import replay_run, replay_table
 from etsim.errors import EtsimError
-from etsim.files import write_text_atomic
-from etsim.vo.odometry import OdometryConfig
+
+if TYPE_CHECKING:
+    from etsim.vo.odometry import OdometryConfig
 
 
 def add_parser(actions: argparse._SubParsersAction) -> None:
@@ -31,6 +30,10 @@ def add_parser(actions: argparse._SubParsersAction) -> None:
 
 def run_replay(args: argparse.Namespace) -> dict[str, Any]:
     """Replay, write replay.json and table.md, print the table; return the results."""
+    from etsim.envs.config import load_env_config
+    from etsim.envs.replay import replay_run, replay_table
+    from etsim.files import write_text_atomic
+
     if not args.run_dir.is_dir():
         raise EtsimError(f"{args.run_dir}: no such folder (an `etsim eval vo --out` folder to replay)")
     odometry = load_env_config(args.config).odometry if args.config else _run_odometry(args.run_dir)
@@ -47,6 +50,8 @@ def run_replay(args: argparse.Namespace) -> dict[str, Any]:
 
 def _run_odometry(run_dir: Path) -> OdometryConfig:
     """The VO settings the run was made with: ``config.odometry`` of its ``results.json``."""
+    from etsim.envs.config import load_env_config
+
     path = run_dir / "results.json"
     try:
         config = json.loads(path.read_text())["config"]

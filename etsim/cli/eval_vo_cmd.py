@@ -9,19 +9,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from agents import AGENT_NAMES, check_drives, default_checkpoint, make_agent, parse_agent
-from etsim.cli.arg_types import non_negative_int, positive_float, positive_int
-from etsim.envs.config import load_env_config
-from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
+from etsim.cli.arg_types import positive_float, positive_int, seed_int
+from etsim.cli.defaults import AGENT_NAMES, DEFAULT_SCENE, IMAGE_RATE_HZ
 from etsim.errors import EtsimError
-from etsim.scene.library import DEFAULT_SCENE
-from etsim.threads import set_cpu_threads
-from etsim.train.checkpoint import load_checkpoint, model_config_of
-from etsim.viz.contact_sheet import write_png
-from etsim.viz.recording import write_episode_recording
-from etsim.viz.trajectory_plot import trajectory_plot
+
+if TYPE_CHECKING:
+    from etsim.envs.evaluation import EpisodeLog
 
 
 def add_parser(actions: argparse._SubParsersAction) -> None:
@@ -64,7 +59,7 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     v.add_argument("--config", type=Path, help="env config YAML (default: configs/env/default.yaml)")
     v.add_argument("--width", type=int, help="image width (replaces the config's)")
     v.add_argument("--height", type=int, help="image height (replaces the config's)")
-    v.add_argument("--seed", type=non_negative_int, default=0)
+    v.add_argument("--seed", type=seed_int, default=0)
     v.add_argument(
         "--image-rate",
         type=positive_float,
@@ -82,7 +77,7 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     )
     v.add_argument(
         "--threads",
-        type=int,
+        type=positive_int,
         help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
         "at float rounding (etsim.threads)",
     )
@@ -98,6 +93,15 @@ def _names(text: str, what: str) -> list[str]:
 
 def run_vo(args: argparse.Namespace) -> dict[str, Any]:
     """Evaluate, write the trajectory plot and recordings, print the table; return the results."""
+    from agents import check_drives, default_checkpoint, make_agent, parse_agent
+    from etsim.envs.config import load_env_config
+    from etsim.envs.evaluation import evaluate_vo
+    from etsim.threads import set_cpu_threads
+    from etsim.train.checkpoint import load_checkpoint, model_config_of
+    from etsim.viz.contact_sheet import write_png
+    from etsim.viz.recording import write_episode_recording
+    from etsim.viz.trajectory_plot import trajectory_plot
+
     agents, scenes = _names(args.agents, "agents"), _names(args.scenes, "scenes")
     for name in agents:
         try:

@@ -4,14 +4,12 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from etsim.cli.arg_types import non_negative_int, positive_float
-from etsim.config import dump_yaml
-from etsim.render.frames_file import FramesJob, write_frames
-from etsim.render.stream import FrameStream
-from etsim.scene import SceneSpec, build_scene
-from etsim.scene.library import resolve_scene
-from etsim.scene.randomize import randomize
+from etsim.cli.arg_types import positive_float, seed_int
+
+if TYPE_CHECKING:
+    from etsim.scene import SceneSpec
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -24,7 +22,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--seed",
-        type=non_negative_int,
+        type=seed_int,
         default=None,
         help="domain-randomise textures, lights, motion with this seed",
     )
@@ -36,12 +34,32 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def scene_for(ref: str, seed: int | None) -> SceneSpec:
     """The scene ``ref`` names, domain-randomised when a seed is given."""
+    from etsim.scene.library import resolve_scene
+    from etsim.scene.randomize import randomize
+
     spec = resolve_scene(ref)
     return spec if seed is None else randomize(spec, seed)
 
 
+def check_ticks(seconds: float, rate: float, rate_option: str) -> None:
+    """Refuse a run of more ticks than a run may have, naming the two options, before any work."""
+    from etsim.errors import ConfigError, EtsimError
+    from etsim.render.stream import tick_count
+
+    try:
+        tick_count(seconds, rate)
+    except ConfigError as err:
+        raise EtsimError(f"--seconds {seconds:g} {rate_option} {rate:g}: {err}") from None
+
+
 def run(args: argparse.Namespace) -> None:
     """Render and report what was written."""
+    check_ticks(args.seconds, args.rate, "--rate")
+    from etsim.config import dump_yaml
+    from etsim.render.frames_file import FramesJob, write_frames
+    from etsim.render.stream import FrameStream
+    from etsim.scene import build_scene
+
     spec = scene_for(args.scene, args.seed)
     job = FramesJob(
         scene_yaml=dump_yaml(spec),

@@ -5,12 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from etsim.cli.arg_types import non_negative_int, positive_float
-from etsim.cli.render_cmd import scene_for
-from etsim.config import dump_yaml
-from etsim.events.config import load_event_config
-from etsim.events.simulate import SimulateJob, simulate
-from etsim.scene import build_scene
+from etsim.cli.arg_types import positive_float, seed_int
+from etsim.cli.render_cmd import check_ticks, scene_for
+from etsim.errors import EtsimError
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
@@ -23,10 +20,10 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--config", default="default", help="event preset (clean, default, noisy, train) or a YAML file"
     )
-    p.add_argument("--seed", type=non_negative_int, default=0, help="seed of the sensor's mismatch and noise")
+    p.add_argument("--seed", type=seed_int, default=0, help="seed of the sensor's mismatch and noise")
     p.add_argument(
         "--scene-seed",
-        type=non_negative_int,
+        type=seed_int,
         default=None,
         help="domain-randomise textures, lights, motion with this seed",
     )
@@ -36,7 +33,12 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--bound-px", type=positive_float, default=0.5, help="largest image motion between renders (px)"
     )
-    p.add_argument("--max-rate", type=positive_float, default=20000.0, help="render rate ceiling in Hz")
+    p.add_argument(
+        "--max-rate",
+        type=positive_float,
+        default=20000.0,
+        help="render rate ceiling in Hz, at least --tracking-rate (default 20000)",
+    )
     p.add_argument("--gray", action="store_true", help="also store gray images at the tracking rate")
     p.add_argument("--out", type=Path, required=True, help="output folder")
     p.set_defaults(run=run)
@@ -44,6 +46,17 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> None:
     """Simulate and print a summary of what was written and how fast."""
+    check_ticks(args.seconds, args.tracking_rate, "--tracking-rate")
+    if args.max_rate < args.tracking_rate:
+        raise EtsimError(
+            f"--max-rate {args.max_rate:g} is below --tracking-rate {args.tracking_rate:g}: every tracking "
+            "step is a render, so the render rate ceiling must be at least the tracking rate"
+        )
+    from etsim.config import dump_yaml
+    from etsim.events.config import load_event_config
+    from etsim.events.simulate import SimulateJob, simulate
+    from etsim.scene import build_scene
+
     spec = scene_for(args.scene, args.scene_seed)
     job = SimulateJob(
         scene_yaml=dump_yaml(spec),
@@ -53,7 +66,7 @@ def run(args: argparse.Namespace) -> None:
         seed=args.seed,
         tracking_rate=args.tracking_rate,
         bound_px=args.bound_px,
-        min_rate_hz=min(args.tracking_rate, args.max_rate),
+        min_rate_hz=args.tracking_rate,
         max_rate_hz=args.max_rate,
         gray=args.gray,
     )

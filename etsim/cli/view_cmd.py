@@ -9,12 +9,11 @@ the first) or an episode folder of ``etsim eval vo`` (``OUT/<agent>/<episode>``,
 from __future__ import annotations
 
 import argparse
+import zipfile
 from pathlib import Path
 
 from etsim.data.manifest import MANIFEST, load_manifest
-from etsim.envs.evaluation import EpisodeLog
 from etsim.errors import EtsimError
-from etsim.viz.recording import write_episode_recording, write_sequence_recording
 
 EPISODE_FILE = "episode.npz"
 
@@ -31,6 +30,9 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> Path | None:
     """Record the dataset sequence or the episode; print where it went."""
+    from etsim.envs.evaluation import EpisodeLog
+    from etsim.viz.recording import write_episode_recording, write_sequence_recording
+
     path: Path = args.path
     if (path / MANIFEST).is_file():
         manifest = load_manifest(path)
@@ -52,7 +54,11 @@ def run(args: argparse.Namespace) -> Path | None:
             raise EtsimError(f"{path}: --sequence applies to a dataset folder, this is an episode")
         npz = path if path.is_file() else path / EPISODE_FILE
         out = args.out or (None if args.spawn else npz.parent / "recording.rrd")
-        written = write_episode_recording(EpisodeLog.load(npz), out, spawn=args.spawn)
+        try:
+            log = EpisodeLog.load(npz)
+        except (zipfile.BadZipFile, EOFError) as err:  # a truncated or damaged zip archive
+            raise EtsimError(f"{npz}: not a readable episode log ({err or type(err).__name__})") from None
+        written = write_episode_recording(log, out, spawn=args.spawn)
     else:
         raise EtsimError(
             f"{path}: neither a dataset folder (no {MANIFEST}) nor an episode folder (no {EPISODE_FILE})"

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -114,9 +115,13 @@ def check_dataset(root: Path) -> list[str]:
         if not path.is_file():
             problems.append(f"{path}: missing (scene {scene})")
             continue
-        if file_checksum(path) != entry["checksum"]:
+        checksum = file_checksum(path)
+        if checksum != entry["checksum"]:
             problems.append(f"{path}: checksum mismatch: truncated, corrupted or changed (scene {scene})")
             continue
+        sidecar_problem = _sidecar_problem(path.with_suffix(".json"), checksum, scene)
+        if sidecar_problem:
+            problems.append(sidecar_problem)
         keys = [s["id"].split("/", 1)[1] for s in manifest["sequences"] if s["scene"] == scene]
         try:
             with SceneFile(path) as f:
@@ -128,3 +133,17 @@ def check_dataset(root: Path) -> list[str]:
         except EtsimError as err:
             problems.append(str(err))
     return problems
+
+
+def _sidecar_problem(sidecar: Path, checksum: str, scene: str) -> str | None:
+    """What is wrong with a scene's sidecar JSON (``generate`` counts a scene done by it), or None."""
+    rerun = "rerun `etsim dataset generate` with the same --config and --out to make the scene again"
+    if not sidecar.is_file():
+        return f"{sidecar}: missing (the sidecar of scene {scene}); {rerun}"
+    try:
+        entry = json.loads(sidecar.read_text())
+    except (OSError, ValueError) as err:
+        return f"{sidecar}: not readable JSON ({err}); {rerun}"
+    if not isinstance(entry, dict) or entry.get("checksum") != checksum:
+        return f"{sidecar}: its checksum does not match the scene file's; {rerun}"
+    return None

@@ -28,7 +28,7 @@ import numpy as np
 
 from etsim.errors import EtsimError
 from etsim.events.events_file import EventFile
-from etsim.files import atomic_path
+from etsim.files import atomic_path, naming_file
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: Per-sequence arrays: name -> (dtype, rank); ``disparity`` only for stereo.
@@ -119,7 +119,13 @@ class SceneFile:
         if "sequences" not in self._f or "events" not in self._f:
             self._f.close()
             raise EtsimError(f"{self.path}: not a scene file (no /sequences or /events)")
-        self.attrs = {k: v.item() if isinstance(v, np.generic) else v for k, v in self._f.attrs.items()}
+        try:
+            with naming_file(self.path):
+                attrs = self._f.attrs.items()
+                self.attrs = {k: v.item() if isinstance(v, np.generic) else v for k, v in attrs}
+        except EtsimError:
+            self._f.close()
+            raise
         self.stereo = bool(self.attrs.get("stereo", False))
         self.width, self.height = int(self.attrs["width"]), int(self.attrs["height"])
 
@@ -144,7 +150,7 @@ class SceneFile:
                     raise EtsimError(
                         f"{self.path}: sequence {key}: {name} has rank {out[name].ndim}, not {rank}"
                     )
-        except OSError as err:  # a corrupted chunk
+        except (OSError, RuntimeError) as err:  # a corrupted chunk or attribute header
             raise EtsimError(f"{self.path}: sequence {key}: unreadable data ({err})") from None
         _check_shapes(
             self.path, key, out, int(g.attrs["length"]), int(g.attrs["n_points"]), self.height, self.width

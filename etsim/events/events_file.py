@@ -20,7 +20,7 @@ import numpy as np
 
 from etsim.errors import EtsimError
 from etsim.events.types import EVENT_DTYPE
-from etsim.files import partial_path
+from etsim.files import naming_file, partial_path
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: On-disk dtype of each event column.
@@ -319,7 +319,7 @@ class EventFile:
     def __init__(self, path: Path, group: str = "/") -> None:
         """Open the layout at ``group`` of ``path`` (the root, or e.g. ``right`` in a dataset scene file).
 
-        Raise EtsimError if the file is missing, not HDF5 or lacks part of the layout.
+        Raise EtsimError if the file is missing, not HDF5, damaged or lacks part of the layout.
         """
         self.path = Path(path)
         if not self.path.is_file():
@@ -328,24 +328,34 @@ class EventFile:
             self._f = h5py.File(self.path, "r")
         except OSError as e:
             raise EtsimError(f"events file {self.path} is not an HDF5 file ({e})") from e
-        where = f"{self.path}:{group}" if group not in ("", "/") else str(self.path)
         try:
-            if group not in ("", "/") and group not in self._f:
-                raise EtsimError(f"{self.path} has no group /{group} of events")
-            f = self._f if group in ("", "/") else self._f[group]
-            for name in [*(f"events/{c}" for c in _COLUMNS), "ms_to_idx", "t_offset"]:
-                if name not in f:
-                    raise EtsimError(f"{where} is not an events file: dataset /{name} is missing")
-            for name in ("width", "height", "duration_us"):
-                if name not in f.attrs:
-                    raise EtsimError(f"{where} is not an events file: attribute {name!r} is missing")
-            self._columns = {c: f[f"events/{c}"] for c in _COLUMNS}
-            lengths = {c: ds.shape[0] for c, ds in self._columns.items()}
-            if len(set(lengths.values())) != 1:
-                raise EtsimError(f"events file {where}: /events columns differ in length: {lengths}")
+            with naming_file(self.path):
+                self._open_layout(group)
         except EtsimError:
             self._f.close()
             raise
+
+    def _open_layout(self, group: str) -> None:
+        """Check the layout at ``group`` and read its attributes."""
+        where = f"{self.path}:{group}" if group not in ("", "/") else str(self.path)
+        if group not in ("", "/") and group not in self._f:
+            raise EtsimError(f"{self.path} has no group /{group} of events")
+        f = self._f if group in ("", "/") else self._f[group]
+        for name in [*(f"events/{c}" for c in _COLUMNS), "ms_to_idx", "t_offset"]:
+            if name not in f:
+                raise EtsimError(f"{where} is not an events file: dataset /{name} is missing")
+        if "job" in f.attrs and "duration_us" not in f.attrs:  # the writer adds duration_us on closing
+            raise EtsimError(
+                f"{where} is unfinished: the partial file of a killed or running writer (rerun the "
+                "command that writes it to finish it)"
+            )
+        for name in ("width", "height", "duration_us"):
+            if name not in f.attrs:
+                raise EtsimError(f"{where} is not an events file: attribute {name!r} is missing")
+        self._columns = {c: f[f"events/{c}"] for c in _COLUMNS}
+        lengths = {c: ds.shape[0] for c, ds in self._columns.items()}
+        if len(set(lengths.values())) != 1:
+            raise EtsimError(f"events file {where}: /events columns differ in length: {lengths}")
         self._ms_to_idx = f["ms_to_idx"]
         self._n = lengths["t"]
         self.width = int(f.attrs["width"])
@@ -368,13 +378,15 @@ class EventFile:
             return 0
         if ms >= self._ms_to_idx.shape[0]:
             return self._n
-        return int(self._ms_to_idx[ms])
+        with naming_file(self.path):
+            return int(self._ms_to_idx[ms])
 
     def _read(self, i0: int, i1: int, t: np.ndarray | None = None) -> np.ndarray:
         """Events ``i0 .. i1 - 1`` as :data:`EVENT_DTYPE` (``t`` given if already read)."""
         out = np.empty(i1 - i0, dtype=EVENT_DTYPE)
-        for name, ds in self._columns.items():
-            out[name] = t if name == "t" and t is not None else ds[i0:i1]
+        with naming_file(self.path):
+            for name, ds in self._columns.items():
+                out[name] = t if name == "t" and t is not None else ds[i0:i1]
         return out
 
     def window(self, t0_us: int, t1_us: int) -> np.ndarray:
@@ -383,7 +395,8 @@ class EventFile:
         if t1 <= t0:
             return np.empty(0, dtype=EVENT_DTYPE)
         lo, hi = self._index(t0 // 1000), self._index(-(-t1 // 1000))
-        t = self._columns["t"][lo:hi]
+        with naming_file(self.path):
+            t = self._columns["t"][lo:hi]
         i0, i1 = np.searchsorted(t, [t0, t1], side="left")
         return self._read(lo + int(i0), lo + int(i1), t[i0:i1])
 

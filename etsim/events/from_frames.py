@@ -1,9 +1,12 @@
-"""Events from a ``frames.h5`` of ``etsim render``: each camera's gray frames through the pixel model."""
+"""Events from a ``frames.h5`` of ``etsim render``: each camera's gray frames through the pixel model.
+
+Event times ``t`` count microseconds from the first frame; the file's ``t_offset`` holds that frame's sim
+time in microseconds, so ``t + t_offset`` is the sim time (``etsim render`` starts at 0: ``t_offset`` 0).
+"""
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +17,8 @@ from etsim.events.config import EventConfig
 from etsim.events.events_file import EventFileWriter
 from etsim.events.pixel_model import EventSimulator
 from etsim.events.simulate import camera_seeds
-from etsim.events.types import to_us
+from etsim.events.types import EVENT_DTYPE, to_us
+from etsim.files import partial_path
 from etsim.render.frames_file import FramesFile
 
 
@@ -30,6 +34,7 @@ def events_from_frames(
     frames_path, out_path = Path(frames_path), Path(out_path)
     with FramesFile(frames_path) as probe:
         cameras = ["left", "right"] if probe.stereo else ["left"]
+        _check_times(frames_path, probe.t)
     paths = [out_path, right_events_path(out_path)][: len(cameras)]
     for path in paths:
         if path.is_dir():
@@ -43,11 +48,35 @@ def events_from_frames(
     ]
 
 
+def _check_times(path: Path, t: np.ndarray) -> None:
+    """Raise EtsimError unless the frames file holds frames at finite, strictly increasing times."""
+    if len(t) == 0:
+        raise EtsimError(f"{path}: no frames (an empty frames file has no events to simulate)")
+    bad = np.flatnonzero(~np.isfinite(t))
+    if len(bad):
+        raise EtsimError(f"{path}: frame {bad[0]} has time t={t[bad[0]]}")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if len(back):
+        i = int(back[0])
+        raise EtsimError(
+            f"{path}: frame times must increase, but t[{i + 1}]={t[i + 1]} s follows t[{i}]={t[i]} s"
+        )
+
+
+def _shifted(events: np.ndarray, t0_us: int) -> np.ndarray:
+    """``events`` with ``t0_us`` taken off their times (sim time to time from the first frame)."""
+    out = events.astype(EVENT_DTYPE, copy=True)
+    out["t"] -= t0_us
+    return out
+
+
 def _one_camera(
     frames_path: Path, camera: str, config: EventConfig, seed: int, out_path: Path, checkpoint_frames: int
 ) -> Path:
+    """Write one camera's events; a failure before the first checkpoint leaves no partial file."""
     with FramesFile(frames_path, camera) as frames:
         sensor = EventSimulator(frames.height, frames.width, config, seed=seed)
+        t0_us = to_us(float(frames.t[0]))
         job = json.dumps(
             {
                 "frames": str(frames_path.resolve()),
@@ -55,6 +84,7 @@ def _one_camera(
                 "config": config.model_dump(mode="json"),
                 "seed": seed,
                 "n": len(frames),
+                "t0_us": t0_us,
                 # the frames' own job and the file's identity: a re-rendered frames.h5 starts afresh
                 "frames_job": str(frames.attrs.get("job", "")),
                 "frames_stat": [frames_path.stat().st_size, frames_path.stat().st_mtime_ns],
@@ -68,23 +98,32 @@ def _one_camera(
             "camera": camera,
             "scene": str(frames.attrs.get("scene", "")),
         }
-        writer = EventFileWriter(out_path, width=frames.width, height=frames.height, attrs=attrs, job=job)
+        writer = EventFileWriter(
+            out_path, width=frames.width, height=frames.height, attrs=attrs, job=job, t_offset_us=t0_us
+        )
         start = 0
         if writer.resumed_state is not None:
             state = writer.resumed_state
             start = int(state.pop("next_frame"))
             sensor.load_state_dict(state)
-        with writer:
-            for i in tqdm(
-                range(start, len(frames)),
-                desc=f"events {camera}",
-                unit="frame",
-                initial=start,
-                total=len(frames),
-                disable=None,
-            ):
-                t = float(frames.t[i])
-                writer.append(sensor.step(frames.image("gray", i), t), to_us(t))
-                if (i + 1) % checkpoint_frames == 0 and i + 1 < len(frames):
-                    writer.checkpoint({**sensor.state_dict(), "next_frame": np.array(i + 1)})
-            return writer.close(math.ceil(float(frames.t[-1]) * 1e6))
+        resumable = start > 0
+        try:
+            with writer:
+                for i in tqdm(
+                    range(start, len(frames)),
+                    desc=f"events {camera}",
+                    unit="frame",
+                    initial=start,
+                    total=len(frames),
+                    disable=None,
+                ):
+                    t = float(frames.t[i])
+                    writer.append(_shifted(sensor.step(frames.image("gray", i), t), t0_us), to_us(t) - t0_us)
+                    if (i + 1) % checkpoint_frames == 0 and i + 1 < len(frames):
+                        writer.checkpoint({**sensor.state_dict(), "next_frame": np.array(i + 1)})
+                        resumable = True
+                return writer.close(to_us(float(frames.t[-1])) - t0_us)
+        except BaseException:
+            if not resumable:  # a partial file without a checkpoint is never resumed
+                partial_path(out_path).unlink(missing_ok=True)
+            raise

@@ -21,7 +21,7 @@ import numpy as np
 from tqdm import tqdm
 
 from etsim.errors import EtsimError
-from etsim.files import partial_path
+from etsim.files import naming_file, partial_path
 from etsim.render.frame import Frame
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
@@ -196,18 +196,27 @@ def write_frames(stream: FrameStream, job: FramesJob, out_path: Path, *, flush_e
 
 
 class FramesFile:
-    """Read access to one camera of a ``frames.h5``: its times, poses and images, frame by frame."""
+    """Read access to one camera of a finished ``frames.h5``: its times, poses and images, frame by frame."""
 
     def __init__(self, path: Path, camera: str = "left") -> None:
         self.path = Path(path)
         if not self.path.is_file():
             raise EtsimError(f"{self.path}: no such frames file")
+        if camera not in ("left", "right"):
+            raise EtsimError(f"camera must be 'left' or 'right', got {camera!r}")
         try:
             self._f = h5py.File(self.path, "r")
         except OSError as err:
             raise EtsimError(f"{self.path}: not an HDF5 frames file ({err})") from None
-        if camera not in ("left", "right"):
-            raise EtsimError(f"camera must be 'left' or 'right', got {camera!r}")
+        try:
+            with naming_file(self.path):
+                self._open(camera)
+        except EtsimError:
+            self._f.close()
+            raise
+
+    def _open(self, camera: str) -> None:
+        """Check the layout of ``camera`` and read its times, intrinsics and attributes."""
         if camera == "right" and "right" not in self._f:
             raise EtsimError(f"{self.path}: a mono frames file has no right camera")
         self._g = self._f if camera == "left" else self._f["right"]
@@ -215,9 +224,19 @@ class FramesFile:
             if name not in self._g:
                 raise EtsimError(f"{self.path}: no /{'' if camera == 'left' else 'right/'}{name} dataset")
         self.attrs = dict(self._f.attrs)
+        if "resume_state" in self.attrs:  # the writer drops it on closing
+            raise EtsimError(
+                f"{self.path}: unfinished, the partial file of a killed or running `etsim render` "
+                "(rerun it with the same options to finish the file)"
+            )
         self.t = self._g["t"][:]
         self.K = self._g["K"][:]
-        self.height, self.width = self._g["gray"].shape[1:3]
+        gray = self._g["gray"]
+        if gray.ndim != 3 or self.t.ndim != 1 or gray.shape[0] != len(self.t):
+            raise EtsimError(
+                f"{self.path}: /gray {gray.shape} and /t {self.t.shape} are not (T, H, W) images at T times"
+            )
+        self.height, self.width = gray.shape[1:3]
         self.stereo = "right" in self._f
 
     def __len__(self) -> int:
@@ -227,7 +246,8 @@ class FramesFile:
         """Image dataset ``name`` (``gray``, ``depth``, ...) of frame ``i``."""
         if name not in self._g:
             raise EtsimError(f"{self.path}: no {name!r} images")
-        return self._g[name][i]
+        with naming_file(self.path):
+            return self._g[name][i]
 
     def close(self) -> None:
         """Close the file."""

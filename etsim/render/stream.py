@@ -12,14 +12,29 @@ from etsim.render.offscreen import OffscreenRenderer
 from etsim.scene.build import BuiltScene
 from etsim.sim import SceneSim
 
+#: Most ticks one run may have: their times alone are 8 bytes each (80 MB here), and each tick is a render
+#: (10**7 of them are 2.8 h of sim time at 1 kHz, 7.2 TB of raw gray and depth at 346 x 260).
+MAX_TICKS = 10**7
 
-def tick_times(seconds: float, rate: float) -> np.ndarray:
-    """Render times ``k / rate`` covering ``[0, seconds]`` inclusive (float64 s)."""
+
+def tick_count(seconds: float, rate: float) -> int:
+    """The number of ticks ``k / rate`` in ``[0, seconds]``; a ConfigError past :data:`MAX_TICKS`."""
     if not (rate > 0 and np.isfinite(rate)):
         raise ConfigError(f"rate: must be a positive number of Hz, got {rate}")
     if not (seconds > 0 and np.isfinite(seconds)):
         raise ConfigError(f"seconds: must be positive, got {seconds}")
-    return np.arange(round(seconds * rate) + 1) / rate
+    n = seconds * rate + 1
+    if n > MAX_TICKS:
+        raise ConfigError(
+            f"{seconds:g} s at {rate:g} Hz is {n:.4g} ticks, over the cap of {MAX_TICKS:,} per run "
+            f"(their times alone would take {n * 8 / 2**30:.3g} GiB); shorten the run or lower the rate"
+        )
+    return round(seconds * rate) + 1
+
+
+def tick_times(seconds: float, rate: float) -> np.ndarray:
+    """Render times ``k / rate`` covering ``[0, seconds]`` inclusive (float64 s); see :func:`tick_count`."""
+    return np.arange(tick_count(seconds, rate)) / rate
 
 
 class FrameStream:

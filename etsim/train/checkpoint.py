@@ -8,6 +8,7 @@ Two kinds share one format tag: a training state (model, optimizer, scheduler, c
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -37,9 +38,11 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
     if not path.is_file():
         raise EtsimError(f"{path}: no such checkpoint")
     try:
-        payload = torch.load(path, map_location=map_location, weights_only=True)
+        with warnings.catch_warnings():  # torch warns about pickle protocols of files that are no checkpoint
+            warnings.simplefilter("ignore", UserWarning)
+            payload = torch.load(path, map_location=map_location, weights_only=True)
     except Exception as err:  # torch raises pickle, zip and runtime errors for damaged files
-        raise EtsimError(f"{path}: not a readable checkpoint ({type(err).__name__}: {err})") from None
+        raise EtsimError(f"{path}: not a readable checkpoint ({_load_error(err)})") from None
     if not isinstance(payload, dict) or payload.get("format") != CHECKPOINT_FORMAT:
         found = payload.get("format") if isinstance(payload, dict) else type(payload).__name__
         raise EtsimError(f"{path}: format {found!r}, expected {CHECKPOINT_FORMAT!r}")
@@ -47,6 +50,23 @@ def load_checkpoint(path: str | os.PathLike, map_location: str | torch.device = 
         if key not in payload:
             raise EtsimError(f"{path}: checkpoint has no {key!r}")
     return payload
+
+
+def _load_error(err: Exception) -> str:
+    """What torch found wrong with a file, without its advice to load it unsafely (``weights_only=False``).
+
+    A pickle of other objects than tensors and plain values may run code on loading: a checkpoint that
+    needs that is refused, never worked around.
+    """
+    lines = [line.strip() for line in str(err).splitlines()]
+    reasons = [line for line in lines if line and "weights_only" not in line and "Weights only" not in line]
+    if len(reasons) == len([line for line in lines if line]):  # torch gave no advice: its message as is
+        return f"{type(err).__name__}: {err}"
+    # what is left of its advice: allowlisting the refused class (as unsafe for a file of unknown origin)
+    reasons = [r.removeprefix("WeightsUnpickler error:").split(" Please use ")[0].strip() for r in reasons]
+    found = " ".join(reasons)
+    found = found or "an object that is no tensor or plain value"
+    return f"torch's loader of tensors and plain values refused it: {found}"
 
 
 def model_config_of(payload: dict[str, Any], source: str) -> ModelConfig:
