@@ -58,7 +58,7 @@ def test_generate_render_preview(tmp_path, capsys):
     assert "the contact sheet is a PNG" in capsys.readouterr().err
     (tmp_path / "afile").write_text("")
     assert main(["scene", "generate", "--seed", "1", "--out", str(tmp_path / "afile" / "g.yaml")]) == 2
-    assert f"{tmp_path / 'afile'}: File exists" in capsys.readouterr().err
+    assert f"{tmp_path / 'afile'} is a file, not a folder" in capsys.readouterr().err
 
 
 def test_user_mjcf_gets_a_rig_and_lights(tmp_path):
