@@ -11,7 +11,7 @@ import argparse
 from pathlib import Path
 
 from etsim.cli import eval_vo_cmd
-from etsim.cli.arg_types import positive_float, positive_int
+from etsim.cli.arg_types import positive_float
 from etsim.cli.defaults import DEFAULT_SCENE
 
 #: Sim seconds per agent: a few minutes on the 2-core CPU for the three agents.
@@ -31,9 +31,7 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         "--checkpoint", type=Path, help="E-TraMamba model (default: checkpoints/small_mono/model.pt)"
     )
     p.add_argument("--out", type=Path, default=Path("out/demo"))
-    p.add_argument(
-        "--threads", type=positive_int, help="CPU threads for torch and numba (default: one per core)"
-    )
+    p.add_argument("--threads", type=int, help="CPU threads for torch and numba (default: one per core)")
     p.set_defaults(run=run)
 
 

@@ -77,7 +77,7 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     )
     v.add_argument(
         "--threads",
-        type=positive_int,
+        type=int,
         help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
         "at float rounding (etsim.threads)",
     )
