@@ -3,7 +3,11 @@
 Layout (DSEC / E-RAFT compatible): ``/events/x``, ``/events/y`` uint16, ``/events/t`` int64 µs from the
 stream start, ``/events/p`` uint8 (0 = OFF, 1 = ON), all 1-D, chunked and Blosc-compressed;
 ``/ms_to_idx`` uint64 with ``ms_to_idx[ms]`` the first index ``i`` where ``t[i] >= ms * 1000``, for
-``ms = 0 .. ceil(duration_us / 1000)``; ``/t_offset`` int64 scalar, µs to add to ``t`` for wall time.
+``ms = 0 .. ceil(duration_us / 1000)``; ``/t_offset`` int64 scalar, the stream start's sim time in µs.
+The stream starts at its first frame: ``t`` counts µs from that frame, ``t + t_offset`` is the sim time
+in µs, and ``duration_us`` is the span from the first frame to the last. ``etsim simulate`` and the
+frames of ``etsim render`` start at sim time 0 (``t_offset`` 0); ``etsim events`` on frames that start
+later stores the first frame's time in ``t_offset``.
 Root attributes: ``width``, ``height``, ``duration_us``, ``job`` and the caller's own attributes.
 Read with h5py after ``import hdf5plugin`` (the Blosc filter).
 """
