@@ -240,9 +240,18 @@ def test_view_of_a_truncated_episode_log_names_it(tmp_path, capsys):
     episode.mkdir(parents=True)
     npz = episode / "episode.npz"
     np.savez_compressed(npz, agent=np.array("klt"), T_wc_gt=np.zeros((100, 4, 4)))
-    npz.write_bytes(npz.read_bytes()[: npz.stat().st_size // 2])
+    whole = npz.read_bytes()
+    npz.write_bytes(whole[: len(whole) // 2])
     assert main(["view", str(episode)]) == 2
     one_error_line(capsys, f"{npz}: not a readable episode log")
+    for offset in range(0, len(whole), 7):  # a flipped byte anywhere
+        damaged = bytearray(whole)
+        damaged[offset] ^= 0xFF
+        npz.write_bytes(bytes(damaged))
+        if main(["view", str(episode), "--out", str(tmp_path / "r.rrd")]) != 2:
+            capsys.readouterr()  # a byte that no reader checks (zip padding, a name's case) may pass
+            continue
+        one_error_line(capsys, f"{npz}: not ")
 
 
 def test_out_onto_a_folder_names_the_folder_not_a_temporary_file(tmp_path, capsys):

@@ -9,7 +9,6 @@ the first) or an episode folder of ``etsim eval vo`` (``OUT/<agent>/<episode>``,
 from __future__ import annotations
 
 import argparse
-import zipfile
 from pathlib import Path
 
 from etsim.data.manifest import MANIFEST, load_manifest
@@ -56,8 +55,10 @@ def run(args: argparse.Namespace) -> Path | None:
         out = args.out or (None if args.spawn else npz.parent / "recording.rrd")
         try:
             log = EpisodeLog.load(npz)
-        except (zipfile.BadZipFile, EOFError) as err:  # a truncated or damaged zip archive
-            raise EtsimError(f"{npz}: not a readable episode log ({err or type(err).__name__})") from None
+        except EtsimError:
+            raise
+        except Exception as err:  # zipfile, zlib and numpy raise many kinds for a truncated or damaged file
+            raise EtsimError(f"{npz}: not a readable episode log ({type(err).__name__}: {err})") from None
         written = write_episode_recording(log, out, spawn=args.spawn)
     else:
         raise EtsimError(
