@@ -6,6 +6,7 @@ Also the lock that keeps two runs (and a killed run's surviving workers) out of 
 from __future__ import annotations
 
 import contextlib
+import errno
 import fcntl
 import os
 import tempfile
@@ -29,6 +30,8 @@ def atomic_path(path: str | os.PathLike, suffix: str = "") -> Iterator[Path]:
     temporary name, for writers that choose a format by extension (OpenCV).
     """
     path = Path(path)
+    if path.is_dir():  # named here: the rename onto it would name the temporary file
+        raise IsADirectoryError(errno.EISDIR, "a folder, where a file goes", str(path))
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp" + suffix, dir=path.parent)
     os.close(fd)
@@ -36,7 +39,10 @@ def atomic_path(path: str | os.PathLike, suffix: str = "") -> Iterator[Path]:
     try:
         yield tmp_path
         os.chmod(tmp_path, 0o666 & ~_UMASK)
-        os.replace(tmp_path, path)
+        try:
+            os.replace(tmp_path, path)
+        except OSError as err:  # its filename is the temporary file's, which the user never named
+            raise OSError(err.errno, err.strerror, str(path)) from None
     finally:
         tmp_path.unlink(missing_ok=True)
 
@@ -117,3 +123,34 @@ def _held_message(path: Path, fd: int) -> str:
     except PermissionError:
         pass
     return f"{path}: locked by PID {pid}, another run writing into {path.parent}; wait for it or stop it"
+
+
+def check_writable(path: str | os.PathLike, option: str) -> None:
+    """Raise EtsimError naming ``option`` when a file cannot be written at ``path``, before any work.
+
+    The path must not be a folder, and its nearest existing ancestor must be a folder this process may
+    write in (the folders below it are made on writing).
+    """
+    path = Path(path)
+    if path.is_dir():
+        raise EtsimError(f"{option} {path}: a folder; give a file path in it")
+    parent = path.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir():
+        raise EtsimError(f"{option} {path}: {parent} is a file, not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise EtsimError(f"{option} {path}: no permission to write in {parent}")
+
+
+@contextlib.contextmanager
+def naming_file(path: str | os.PathLike) -> Iterator[None]:
+    """Re-raise an error of reading ``path`` as an EtsimError naming it.
+
+    h5py reports a damaged file (a corrupted chunk or attribute header) as an OSError or RuntimeError
+    that names no file; readers of HDF5 files run their reads under this.
+    """
+    try:
+        yield
+    except (OSError, RuntimeError) as err:
+        raise EtsimError(f"{path}: unreadable, damaged or truncated HDF5 data ({err})") from None

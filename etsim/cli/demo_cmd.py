@@ -12,7 +12,7 @@ from pathlib import Path
 
 from etsim.cli import eval_vo_cmd
 from etsim.cli.arg_types import positive_float
-from etsim.scene.library import DEFAULT_SCENE
+from etsim.cli.defaults import DEFAULT_SCENE
 
 #: Sim seconds per agent: a few minutes on the 2-core CPU for the three agents.
 DEMO_SECONDS = 4.0

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from collections import Counter
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -121,6 +122,9 @@ def scene_problems(path: Path, checksum: str, keys: list[str], scene: str) -> li
         return [f"{path}: missing (scene {scene})"]
     if file_checksum(path) != checksum:
         return [f"{path}: checksum mismatch: truncated, corrupted or changed (scene {scene})"]
+    sidecar_problem = _sidecar_problem(path.with_suffix(".json"), checksum, scene)
+    if sidecar_problem:
+        return [sidecar_problem]
     try:
         with SceneFile(path) as f:
             if f.sequence_keys != sorted(keys):
@@ -133,3 +137,17 @@ def scene_problems(path: Path, checksum: str, keys: list[str], scene: str) -> li
     except EtsimError as err:
         return [str(err)]
     return []
+
+
+def _sidecar_problem(sidecar: Path, checksum: str, scene: str) -> str | None:
+    """What is wrong with a scene's sidecar JSON (``generate`` counts a scene done by it), or None."""
+    rerun = "rerun `etsim dataset generate` with the same --config and --out to make the scene again"
+    if not sidecar.is_file():
+        return f"{sidecar}: missing (the sidecar of scene {scene}); {rerun}"
+    try:
+        entry = json.loads(sidecar.read_text())
+    except (OSError, ValueError) as err:
+        return f"{sidecar}: not readable JSON ({err}); {rerun}"
+    if not isinstance(entry, dict) or entry.get("checksum") != checksum:
+        return f"{sidecar}: its checksum does not match the scene file's; {rerun}"
+    return None
