@@ -17,6 +17,7 @@ import shutil
 from collections.abc import Iterator
 from pathlib import Path
 
+from etsim.errors import EtsimError
 from etsim.files import partial_path, write_text_atomic
 
 _JOB_FILE = "job.json"
@@ -29,6 +30,16 @@ def _fsync(path: Path) -> None:
         os.fsync(fd)
     finally:
         os.close(fd)
+
+
+def check_not_partial(path: Path, command: str) -> None:
+    """Raise EtsimError when ``path`` is, or lies in, a writer's unfinished output (``.NAME.partial/``)."""
+    path = Path(path)
+    if any(p.name.startswith(".") and p.name.endswith(".partial") for p in (path, path.parent)):
+        raise EtsimError(
+            f"{path}: unfinished, the partial output of a killed or running `{command}` "
+            "(rerun it with the same options to finish the file)"
+        )
 
 
 class SegmentFolder:

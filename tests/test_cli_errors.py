@@ -175,12 +175,38 @@ def test_frame_times_that_go_back_are_refused_before_any_output(tmp_path, capsys
     assert sorted(p.name for p in tmp_path.iterdir()) == ["frames.h5"]
 
 
-def test_an_unfinished_frames_partial_is_refused(tmp_path, capsys):
-    frames = write_frames_file(
-        tmp_path / ".frames.h5.partial", np.arange(5) / 1000, attrs={"resume_state": np.zeros(3)}
-    )
-    assert main(["events", str(frames), "--out", str(tmp_path / "events.h5")]) == 2
-    one_error_line(capsys, f"{frames}: unfinished")
+def _killed_frames_partial(tmp_path, monkeypatch):
+    """The partial output of an ``etsim render`` killed after its first checkpoint."""
+    from etsim.config import dump_yaml
+    from etsim.render.frames_file import FramesJob, write_frames
+    from etsim.render.stream import FrameStream
+    from etsim.scene import build_scene
+    from etsim.scene.generate import generate_scene
+
+    spec = generate_scene(2, "room")
+    spec = spec.model_copy(update={"camera": spec.camera.model_copy(update={"width": 64, "height": 48})})
+    job = FramesJob(dump_yaml(spec), spec.name, seconds=0.02, rate=500.0, seed=0)
+    calls = {"n": 0}
+    original = FrameStream.render_at
+
+    def dying(self, t):
+        calls["n"] += 1
+        if calls["n"] == 6:
+            raise KeyboardInterrupt
+        return original(self, t)
+
+    monkeypatch.setattr(FrameStream, "render_at", dying)
+    out = tmp_path / "frames.h5"
+    with pytest.raises(KeyboardInterrupt), FrameStream(build_scene(spec)) as stream:
+        write_frames(stream, job, out, flush_every=4)
+    return partial_path(out)
+
+
+def test_an_unfinished_frames_partial_is_refused(tmp_path, capsys, monkeypatch):
+    partial = _killed_frames_partial(tmp_path, monkeypatch)
+    for given in (partial, partial / "000000.h5"):
+        assert main(["events", str(given), "--out", str(tmp_path / "events.h5")]) == 2
+        one_error_line(capsys, f"{given}: unfinished, the partial output of a killed or running")
 
 
 def test_an_unfinished_events_partial_is_refused(tmp_path):
@@ -188,8 +214,10 @@ def test_an_unfinished_events_partial_is_refused(tmp_path):
     writer.append(make_events(np.array([1]), np.array([2]), np.array([5]), np.array([True])), 10)
     writer.checkpoint({"k": np.zeros(1)})
     writer.abort()
-    with pytest.raises(EtsimError, match=r"\.events\.h5\.partial is unfinished"):
-        EventFile(partial_path(tmp_path / "events.h5"))
+    partial = partial_path(tmp_path / "events.h5")
+    for given in (partial, partial / "000000.h5"):
+        with pytest.raises(EtsimError, match=r"\.events\.h5\.partial(/000000\.h5)?: unfinished"):
+            EventFile(given)
 
 
 def test_a_flipped_byte_in_a_frames_attribute_header_names_the_file(tmp_path, capsys):

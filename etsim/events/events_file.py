@@ -25,7 +25,7 @@ import numpy as np
 from etsim.errors import EtsimError
 from etsim.events.types import EVENT_DTYPE
 from etsim.files import naming_file
-from etsim.segments import SegmentFolder
+from etsim.segments import SegmentFolder, check_not_partial
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: On-disk dtype of each event column.
@@ -370,6 +370,7 @@ class EventFile:
         Raise EtsimError if the file is missing, not HDF5, damaged or lacks part of the layout.
         """
         self.path = Path(path)
+        check_not_partial(self.path, "etsim events` or `etsim simulate")
         if not self.path.is_file():
             raise EtsimError(f"events file {self.path} does not exist")
         try:
@@ -392,11 +393,6 @@ class EventFile:
         for name in [*(f"events/{c}" for c in _COLUMNS), "ms_to_idx", "t_offset"]:
             if name not in f:
                 raise EtsimError(f"{where} is not an events file: dataset /{name} is missing")
-        if "job" in f.attrs and "duration_us" not in f.attrs:  # the writer adds duration_us on closing
-            raise EtsimError(
-                f"{where} is unfinished: the partial file of a killed or running writer (rerun the "
-                "command that writes it to finish it)"
-            )
         for name in ("width", "height", "duration_us"):
             if name not in f.attrs:
                 raise EtsimError(f"{where} is not an events file: attribute {name!r} is missing")

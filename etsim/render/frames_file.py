@@ -24,7 +24,7 @@ from etsim.files import naming_file
 from etsim.render.frame import Frame
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
-from etsim.segments import SegmentFolder
+from etsim.segments import SegmentFolder, check_not_partial
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
@@ -275,6 +275,7 @@ class FramesFile:
 
     def __init__(self, path: Path, camera: str = "left") -> None:
         self.path = Path(path)
+        check_not_partial(self.path, "etsim render")
         if not self.path.is_file():
             raise EtsimError(f"{self.path}: no such frames file")
         if camera not in ("left", "right"):
@@ -299,11 +300,6 @@ class FramesFile:
             if name not in self._g:
                 raise EtsimError(f"{self.path}: no /{'' if camera == 'left' else 'right/'}{name} dataset")
         self.attrs = dict(self._f.attrs)
-        if "resume_state" in self.attrs:  # the writer drops it on closing
-            raise EtsimError(
-                f"{self.path}: unfinished, the partial file of a killed or running `etsim render` "
-                "(rerun it with the same options to finish the file)"
-            )
         self.t = self._g["t"][:]
         self.K = self._g["K"][:]
         gray = self._g["gray"]
