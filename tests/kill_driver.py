@@ -41,6 +41,17 @@ def _counted(owner: object, name: str) -> None:
     setattr(owner, name, wrapper)
 
 
+# imported once here, before the hooks and the forks: each child runs the job on the same code
+from etsim.config import dump_yaml  # noqa: E402
+from etsim.events.config import load_event_config  # noqa: E402
+from etsim.events.events_file import EventFileWriter  # noqa: E402
+from etsim.events.simulate import SimulateJob, simulate  # noqa: E402
+from etsim.events.types import make_events  # noqa: E402
+from etsim.render.frames_file import FramesJob, write_frames  # noqa: E402
+from etsim.render.stream import FrameStream  # noqa: E402
+from etsim.scene import build_scene  # noqa: E402
+from etsim.scene.generate import generate_scene  # noqa: E402
+
 for _owner, _name in [
     (h5py.Dataset, "__setitem__"),
     (h5py.Dataset, "resize"),
@@ -54,9 +65,6 @@ for _owner, _name in [
 
 def _events_job(out: Path) -> list[Path]:
     """Random sorted events through an EventFileWriter, checkpointed every 5 of 40 batches."""
-    from etsim.events.events_file import EventFileWriter
-    from etsim.events.types import make_events
-
     rng = np.random.default_rng(11)
     t = np.sort(rng.integers(0, 400_000, 30_000))
     ev = make_events(rng.integers(0, 64, len(t)), rng.integers(0, 48, len(t)), t, rng.random(len(t)) < 0.5)
@@ -74,8 +82,6 @@ def _events_job(out: Path) -> list[Path]:
 
 
 def _small_spec(kind: str):
-    from etsim.scene.generate import generate_scene
-
     spec = generate_scene(2, kind)
     camera = spec.camera.model_copy(update={"width": 64, "height": 48, "mode": "stereo"})
     return spec.model_copy(update={"camera": camera})
@@ -83,11 +89,6 @@ def _small_spec(kind: str):
 
 def _frames_job(out: Path) -> list[Path]:
     """``etsim render`` of a small stereo scene with free bodies, checkpointed every 4 frames."""
-    from etsim.config import dump_yaml
-    from etsim.render.frames_file import FramesJob, write_frames
-    from etsim.render.stream import FrameStream
-    from etsim.scene import build_scene
-
     spec = _small_spec("objects")
     job = FramesJob(dump_yaml(spec), spec.name, seconds=0.05, rate=200.0, seed=0)
     with FrameStream(build_scene(spec)) as stream:
@@ -96,11 +97,6 @@ def _frames_job(out: Path) -> list[Path]:
 
 def _simulate_job(out: Path) -> list[Path]:
     """``etsim simulate`` of a small stereo scene: two event files and the tracking file, checkpointed."""
-    from etsim.config import dump_yaml
-    from etsim.events.config import load_event_config
-    from etsim.events.simulate import SimulateJob, simulate
-    from etsim.scene import build_scene
-
     spec = _small_spec("objects")
     job = SimulateJob(dump_yaml(spec), spec.name, seconds=0.05, config=load_event_config("default"), seed=0)
     return simulate(build_scene(spec), job, out, checkpoint_steps=3).paths
@@ -164,7 +160,7 @@ def main() -> None:
         resumed = _in_child(lambda out=out: run(out, None))
         digests = json.loads((out / "digests.json").read_text()) if resumed == 0 else None
         found = int((out / "checkpoints_found.txt").read_text()) if resumed == 0 else None
-        leftovers = sorted(p.name for p in out.iterdir() if p.name.startswith("."))
+        leftovers = sorted(p.name for p in out.iterdir() if p.name.startswith(".")) if out.is_dir() else []
         report["kills"].append(
             {
                 "at": kill_at,
@@ -175,7 +171,7 @@ def main() -> None:
                 "leftovers": leftovers,
             }
         )
-        shutil.rmtree(out)
+        shutil.rmtree(out, ignore_errors=True)
     print(json.dumps(report))
 
 

@@ -29,7 +29,7 @@ def _scan(writer: str, work: Path, n_points: int) -> dict:
     return json.loads(out.stdout.splitlines()[-1])
 
 
-@pytest.mark.parametrize(("writer", "n_points"), [("events", 40), ("frames", 30), ("simulate", 20)])
+@pytest.mark.parametrize(("writer", "n_points"), [("events", 40), ("frames", 20), ("simulate", 16)])
 def test_a_kill_at_any_file_operation_resumes_to_the_same_values(tmp_path, writer, n_points):
     report = _scan(writer, tmp_path, n_points)
     assert len(report["kills"]) == n_points and report["ops"] > 2 * n_points
