@@ -1,4 +1,8 @@
-"""The machine a benchmark ran on, recorded beside its numbers."""
+"""The machine a benchmark ran on, recorded beside its numbers; importing it sets up the process as etsim.
+
+Every benchmark imports this module before it runs a kernel, so :func:`etsim.setup_process` here gives
+the benchmarks the kernel cap and malloc tuning of the ``etsim`` command; the record says what applied.
+"""
 
 from __future__ import annotations
 
@@ -8,6 +12,11 @@ import platform
 import mujoco
 import numba
 import torch
+
+from etsim import setup_process
+from etsim.kernel_isa import CAPS
+
+_SETUP = setup_process()
 
 
 def machine() -> dict:
@@ -24,5 +33,7 @@ def machine() -> dict:
         "numba": numba.__version__,
         "numba_threads": numba.get_num_threads(),
         "MUJOCO_GL": os.environ.get("MUJOCO_GL"),
+        "kernel_caps": {k: os.environ.get(k) for k in CAPS},
+        "malloc_tuned": _SETUP["malloc_tuned"],
         "platform": platform.platform(),
     }

@@ -3,25 +3,21 @@
 Importing it registers the Gymnasium environments ``etsim/EventVO-v0`` (mono+depth) and
 ``etsim/EventVOStereo-v0`` (stereo): at once when gymnasium is imported already, else the moment it is
 (so ``import etsim`` stays light for the command line, which parses before importing anything heavy);
-their module is imported only when one is made. It also caps torch's, oneDNN's, MKL's and OpenCV's IPP
-x86 kernels at AVX2, so seeded runs give the same numbers on other CPUs (:mod:`etsim.kernel_isa`;
-``ETSIM_NATIVE_KERNELS=1`` skips it), and keeps freed memory in glibc's heap for reuse
-(:mod:`etsim.allocator`; ``ETSIM_MALLOC_TUNING=0`` skips it).
+their module is imported only when one is made. Nothing else changes on import: :func:`setup_process`
+(called first by the ``etsim`` command) caps torch's, oneDNN's, MKL's and OpenCV's IPP x86 kernels at
+AVX2, so seeded runs give the same numbers on other CPUs, and keeps freed memory in glibc's heap for
+reuse; call it before torch or OpenCV run a kernel to get the command's numbers and speed.
 """
 
-from etsim.kernel_isa import cap_kernel_isa
+import importlib.abc
+import importlib.machinery
+import importlib.util
+import sys
+from types import ModuleType
 
-cap_kernel_isa()  # before anything runs a torch or OpenCV kernel
+from etsim.process import setup_process
 
-import importlib.abc  # noqa: E402
-import importlib.machinery  # noqa: E402
-import importlib.util  # noqa: E402
-import sys  # noqa: E402
-from types import ModuleType  # noqa: E402
-
-from etsim.allocator import tune_malloc  # noqa: E402
-
-tune_malloc()
+__all__ = ["ENV_IDS", "setup_process"]
 
 __version__ = "0.1.0"
 

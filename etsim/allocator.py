@@ -5,8 +5,8 @@ is mapped on allocation and unmapped on free, and heap memory above the trim thr
 the OS, so a loop that allocates the same MB-sized tensors every call faults their pages in again each
 time. Measured in a small_mono window forward (20 points, 1 thread, 2-core VM): 46 -> 40 ms, the
 ``exp(delta A)`` of one scan 490 -> 110 us. The settings cost memory only as freed space kept (at most
-``TRIM_THRESHOLD`` at the heap's top). ``import etsim`` applies them on glibc; ``ETSIM_MALLOC_TUNING=0``
-leaves malloc as it is.
+``TRIM_THRESHOLD`` at the heap's top). :func:`etsim.setup_process` applies them on glibc;
+``ETSIM_MALLOC_TUNING=0`` leaves malloc as it is.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import ctypes
 import os
 import platform
 
-#: Environment variable that, set to 0, skips :func:`tune_malloc` on import.
+#: Environment variable that, set to 0, makes :func:`tune_malloc` leave malloc as it is.
 ENV = "ETSIM_MALLOC_TUNING"
 #: Blocks up to this size come from the heap (glibc's largest dynamic mmap threshold on 64-bit).
 MMAP_THRESHOLD = 32 * 2**20

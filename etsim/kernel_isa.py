@@ -10,10 +10,10 @@ CPUs, but whether an Intel CPU then rounds as an AMD one does is not measured. O
 ``matchTemplate``, the stereo agents' row match) picks its own path too, and ``OPENCV_IPP=avx2`` makes
 the stereo episodes of an AVX-512 CPU those of an AVX2 one.
 
-``import etsim`` applies the cap (each variable only when it is not set already); ``ETSIM_NATIVE_KERNELS=1``
-leaves the libraries their own choice. Each library reads its variable at its first kernel, so neither
-torch nor OpenCV may have run one before ``import etsim``: :func:`cap_kernel_isa` warns when either has
-chosen past AVX2.
+:func:`etsim.setup_process` applies the cap (each variable only when it is not set already);
+``ETSIM_NATIVE_KERNELS=1`` leaves the libraries their own choice. Each library reads its variable at its
+first kernel, so neither torch nor OpenCV may have run one before: :func:`cap_kernel_isa` warns when
+either has chosen past AVX2.
 """
 
 from __future__ import annotations
@@ -45,8 +45,8 @@ def cap_kernel_isa() -> dict[str, str]:
         native = torch.backends.cpu.get_cpu_capability()  # torch's choice, fixed at its first kernel
         if native not in ("AVX2", "DEFAULT"):
             warnings.warn(
-                f"torch ran CPU kernels before `import etsim` and chose {native}, not AVX2: seeded "
-                f"E-TraMamba runs may differ from other machines' (import etsim first, or set {ENV}=1 "
+                f"torch ran CPU kernels before `etsim.setup_process()` and chose {native}, not AVX2: "
+                f"seeded E-TraMamba runs may differ from other machines' (call it first, or set {ENV}=1 "
                 "to silence this)",
                 RuntimeWarning,
                 stacklevel=3,
@@ -54,8 +54,8 @@ def cap_kernel_isa() -> dict[str, str]:
     cv2 = sys.modules.get("cv2")
     if "OPENCV_IPP" in added and cv2 is not None and "AVX-512" in cv2.ipp.getIppVersion():
         warnings.warn(
-            f"cv2 ran IPP kernels before `import etsim` and chose AVX-512: seeded stereo runs may "
-            f"differ from other machines' (import etsim first, or set {ENV}=1 to silence this)",
+            f"cv2 ran IPP kernels before `etsim.setup_process()` and chose AVX-512: seeded stereo runs "
+            f"may differ from other machines' (call it first, or set {ENV}=1 to silence this)",
             RuntimeWarning,
             stacklevel=3,
         )

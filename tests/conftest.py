@@ -10,8 +10,11 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import numpy as np
 import pytest
 
+from etsim import setup_process
 from etsim.geometry import matrix_to_quat_wxyz
 from etsim.scene.spec import SceneSpec
+
+setup_process()  # the tests run as the etsim command does: capped kernels, tuned malloc
 
 
 def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:

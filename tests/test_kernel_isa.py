@@ -1,4 +1,7 @@
-"""``import etsim`` caps torch's and OpenCV's x86 kernels at AVX2 (in fresh processes: each chooses once)."""
+"""``etsim.setup_process()`` caps torch's and OpenCV's x86 kernels at AVX2; ``import etsim`` alone does not.
+
+Each case runs in a fresh process: each library chooses its kernels once.
+"""
 
 from __future__ import annotations
 
@@ -17,11 +20,13 @@ pytestmark = pytest.mark.skipif(
     platform.machine().lower() not in ("x86_64", "amd64"), reason="the cap is for x86-64 kernels"
 )
 
-#: Prints torch's kernel choice and the capped variables as the process sees them.
+#: Prints torch's kernel choice and the capped variables as the process sees them ({setup}: how it starts).
 PROBE = (
     "import json, os, warnings\n"
     "warnings.simplefilter('error')\n"
-    "import etsim, torch, cv2\n"
+    "import etsim\n"
+    "{setup}\n"
+    "import torch, cv2\n"
     "print(json.dumps({{'cpu': torch.backends.cpu.get_cpu_capability(), 'ipp': cv2.ipp.getIppVersion(),"
     " 'env': {{k: os.environ.get(k) for k in {names!r}}}}}))\n"
 )
@@ -32,9 +37,9 @@ def clean_env() -> dict[str, str]:
     return {k: v for k, v in os.environ.items() if k not in kernel_isa.CAPS and k != kernel_isa.ENV}
 
 
-def probe(**env: str) -> dict:
+def probe(setup: str = "etsim.setup_process()", **env: str) -> dict:
     """Run :data:`PROBE` in a new interpreter with ``env`` added (none of the capped variables set)."""
-    code = PROBE.format(names=list(kernel_isa.CAPS))
+    code = PROBE.format(names=list(kernel_isa.CAPS), setup=setup)
     out = subprocess.run(
         [sys.executable, "-c", code], env=clean_env() | env, capture_output=True, text=True, check=False
     )
@@ -48,7 +53,24 @@ def native() -> str:
     return probe(**{kernel_isa.ENV: "1"})["cpu"]
 
 
-def test_import_caps_every_library_at_avx2():
+def test_import_alone_changes_no_kernel_choice():
+    seen = probe(setup="pass")
+    assert seen["env"] == dict.fromkeys(kernel_isa.CAPS)
+    assert seen["cpu"] == native()
+
+
+def test_the_command_line_sets_the_process_up_before_parsing():
+    code = (
+        "import json, os, sys\n"
+        "from etsim.cli.main import main\n"
+        "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+        f"print(json.dumps({{k: os.environ.get(k) for k in {list(kernel_isa.CAPS)!r}}}), file=sys.stderr)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], env=clean_env(), capture_output=True, text=True)
+    assert json.loads(out.stderr.strip().splitlines()[-1]) == kernel_isa.CAPS
+
+
+def test_setup_caps_every_library_at_avx2():
     if native() == "DEFAULT":
         pytest.skip("this CPU has no AVX2")
     seen = probe()
@@ -68,12 +90,12 @@ def test_opt_out_and_a_users_own_setting_are_kept():
 def test_torch_run_before_the_import_is_warned_about():
     if native() in ("AVX2", "DEFAULT"):
         pytest.skip("torch's own choice is AVX2 or less here, so nothing differs")
-    code = "import torch\ntorch.ones(3).sum()\nimport etsim\n"
+    code = "import torch\ntorch.ones(3).sum()\nimport etsim\netsim.setup_process()\n"
     out = subprocess.run(
         [sys.executable, "-W", "error", "-c", code], env=clean_env(), capture_output=True, text=True
     )
     assert out.returncode != 0
-    assert "torch ran CPU kernels before `import etsim`" in out.stderr
+    assert "torch ran CPU kernels before `etsim.setup_process()`" in out.stderr
 
 
 def test_opencv_run_before_the_import_is_warned_about():
@@ -84,9 +106,10 @@ def test_opencv_run_before_the_import_is_warned_about():
         "image = np.zeros((9, 9), np.float32)\n"
         "cv2.matchTemplate(image, image[:3, :3], cv2.TM_CCOEFF_NORMED)\n"
         "import etsim\n"
+        "etsim.setup_process()\n"
     )
     out = subprocess.run(
         [sys.executable, "-W", "error", "-c", code], env=clean_env(), capture_output=True, text=True
     )
     assert out.returncode != 0
-    assert "cv2 ran IPP kernels before `import etsim` and chose AVX-512" in out.stderr
+    assert "cv2 ran IPP kernels before `etsim.setup_process()` and chose AVX-512" in out.stderr

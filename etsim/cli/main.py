@@ -17,6 +17,7 @@ from etsim.cli import (
     view_cmd,
 )
 from etsim.errors import EtsimError
+from etsim.process import setup_process
 
 _COMMANDS = (
     scene_cmd,
@@ -45,8 +46,10 @@ def main(argv: list[str] | None = None) -> int:
 
     So does an error of the file system (an ``--out`` under an existing file, a folder where a file goes,
     no permission, a full disk): its path and reason, not a traceback; what a resumable job had written
-    stays for its rerun.
+    stays for its rerun. The process settings of :func:`etsim.setup_process` come first, before any
+    torch or OpenCV kernel runs.
     """
+    setup_process()
     args = build_parser().parse_args(argv)
     try:
         args.run(args)
