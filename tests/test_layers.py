@@ -9,7 +9,7 @@ import etsim
 
 #: Bottom to top; a module may import its own layer or any layer before it.
 LAYERS = [
-    {"errors", "config", "files", "geometry", "resources", "allocator", "kernel_isa", "threads"},
+    {"errors", "config", "files", "geometry", "resources", "allocator", "kernel_isa", "threads", "tasks"},
     {"scene"},
     {"sim"},
     {"render"},

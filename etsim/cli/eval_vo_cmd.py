@@ -8,13 +8,16 @@ and ``OUT/<agent>/<episode>/recording.rrd`` (rerun; ``etsim view OUT/<agent>/<ep
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 from typing import Any
 
 from agents import AGENT_NAMES, check_drives, default_checkpoint, make_agent, parse_agent
 from etsim.cli.arg_types import non_negative_int, positive_float, positive_int
+from etsim.data.scene_file import file_checksum
 from etsim.envs.config import load_env_config
-from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, evaluate_vo
+from etsim.envs.evaluation import IMAGE_RATE_HZ, EpisodeLog, VOAgent, evaluate_vo
+from etsim.envs.event_vo import EventVOEnv
 from etsim.errors import EtsimError
 from etsim.scene.library import DEFAULT_SCENE
 from etsim.threads import set_cpu_threads
@@ -22,6 +25,7 @@ from etsim.train.checkpoint import load_checkpoint, model_config_of
 from etsim.viz.contact_sheet import write_png
 from etsim.viz.recording import write_episode_recording
 from etsim.viz.trajectory_plot import trajectory_plot
+from etsim.vo.tum import read_tum
 
 
 def add_parser(actions: argparse._SubParsersAction) -> None:
@@ -83,8 +87,20 @@ def _add_arguments(v: argparse.ArgumentParser) -> None:
     v.add_argument(
         "--threads",
         type=int,
-        help="CPU threads for torch and numba (default: theirs, one per core); episodes depend on it "
-        "at float rounding (etsim.threads)",
+        help="CPU threads for torch and numba per episode (default: theirs, one per core; 1 with --workers "
+        "or --ray); episodes depend on it at float rounding (etsim.threads)",
+    )
+    v.add_argument(
+        "--workers",
+        type=positive_int,
+        default=1,
+        help="episodes in parallel processes (default 1); the same results as one process at --threads",
+    )
+    v.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help="run the episodes on the Ray cluster at ADDRESS ('local' starts one on this machine)",
     )
 
 
@@ -94,6 +110,29 @@ def _names(text: str, what: str) -> list[str]:
     if not names:
         raise EtsimError(f"--{what}: empty list")
     return names
+
+
+def _make_agent(name: str, checkpoint: Path | None, env: EventVOEnv) -> VOAgent:
+    """Agent ``name`` for ``env``: a module-level factory, so an episode's task pickles for workers."""
+    return make_agent(name, env.config.max_features, checkpoint)
+
+
+def _record(log: EpisodeLog, folder: Path) -> None:
+    """Write the episode's rerun recording beside its other files."""
+    write_episode_recording(log, folder / "recording.rrd")
+
+
+def _panels(out: Path, results: dict[str, Any]) -> list[tuple[str, dict[str, tuple]]]:
+    """Each episode's true and estimated paths per agent, read back from its TUM files, for the plot."""
+    panels: dict[str, dict[str, tuple]] = {}
+    for name, summary in results["agents"].items():
+        for row in summary["episodes"]:
+            folder = out / name / row["episode"]
+            panels.setdefault(row["episode"], {})[name] = (
+                read_tum(folder / "gt.tum")[1],
+                read_tum(folder / "est.tum")[1],
+            )
+    return list(panels.items())
 
 
 def run_vo(args: argparse.Namespace) -> dict[str, Any]:
@@ -127,17 +166,10 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
             "features (action_mode: features)"
         )
     config.update({k: v for k, v in (("width", args.width), ("height", args.height)) if v is not None})
-    panels: dict[str, dict[str, tuple]] = {}
-
-    def on_episode(log: EpisodeLog, folder: Path) -> None:
-        """Keep the paths for the plot; write the episode's recording."""
-        panels.setdefault(log.episode, {})[log.agent] = (log.T_wc_gt, log.T_wc_est)
-        if not args.no_recording:
-            write_episode_recording(log, folder / "recording.rrd")
-
-    factories = {
-        name: (lambda env, name=name: make_agent(name, env.config.max_features, checkpoint))
-        for name in agents
+    factories = {name: functools.partial(_make_agent, name, checkpoint) for name in agents}
+    settings = {
+        "checkpoint": file_checksum(checkpoint) if "etramamba" in agents else None,
+        "recording": not args.no_recording,
     }
     results = evaluate_vo(
         factories,
@@ -149,10 +181,14 @@ def run_vo(args: argparse.Namespace) -> dict[str, Any]:
         stereo=args.stereo,
         seed=args.seed,
         image_rate_hz=args.image_rate,
-        on_episode=on_episode,
+        on_episode=None if args.no_recording else _record,
         compare_to=args.compare_to,
+        workers=args.workers,
+        ray_address=args.ray,
+        threads=args.threads,
+        settings=settings,
     )
-    write_png(args.out / "trajectories.png", trajectory_plot(list(panels.items())))
+    write_png(args.out / "trajectories.png", trajectory_plot(_panels(args.out, results)))
     print((args.out / "table.md").read_text(), end="")
     print(f"wrote {args.out / 'results.json'}, table.md, trajectories.png and <agent>/<episode>/ folders")
     return results

@@ -11,10 +11,8 @@ from __future__ import annotations
 
 import hashlib
 import json
-import multiprocessing
 import shutil
 import subprocess
-from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import h5py
@@ -38,7 +36,7 @@ from etsim.scene.build import BuiltScene
 from etsim.scene.generate import generate_scene
 from etsim.scene.spec import SceneSpec
 from etsim.sim import SceneSim
-from etsim.threads import set_cpu_threads
+from etsim.tasks import run_tasks
 from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
 
 
@@ -319,7 +317,7 @@ def generate_dataset(
         disable=progress is False,
     )
     try:
-        for sidecar in _run_tasks(args, workers, ray_address):
+        for sidecar in run_tasks(generate_one, args, workers=workers, ray_address=ray_address):
             done[int(sidecar["scene"].rsplit("_", 1)[1])] = sidecar
             bar.update()
             bar.set_postfix(sequences=sum(d["n_sequences"] for d in done.values()))
@@ -342,42 +340,3 @@ def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
             ) from None
         if old != cfg.model_dump(mode="json"):
             raise EtsimError(f"{path}: written by another dataset config; use a new --out folder")
-
-
-def _run_tasks(args: list[tuple], workers: int, ray_address: str | None) -> Iterable[dict]:
-    """Run the per-scene tasks: on Ray, in a process pool, or in this process; yield each sidecar."""
-    if not args:
-        return
-    if ray_address is not None:
-        yield from _run_on_ray(args, ray_address)
-    elif workers > 1:
-        ctx = multiprocessing.get_context("spawn")  # each worker makes its own GL context
-        with ctx.Pool(min(workers, len(args))) as pool:
-            yield from pool.imap_unordered(_star, args)
-            # The workers exit on their own: the with block's terminate() kills them, and a killed worker's
-            # semaphores are left to the resource tracker, which warned of them after 2 of 3 runs.
-            pool.close()
-            pool.join()
-    else:
-        for a in args:
-            yield generate_one(*a)
-
-
-def _star(a: tuple) -> dict:
-    """A pool or Ray worker's task: one torch and one numba thread, since the workers use every core."""
-    set_cpu_threads(1)
-    return generate_one(*a)
-
-
-def _run_on_ray(args: list[tuple], address: str) -> Iterable[dict]:
-    """The per-scene task as remote functions on the Ray cluster at ``address`` (``local``: start one)."""
-    try:
-        import ray
-    except ImportError as err:
-        raise EtsimError("--ray needs the ray package: pip install 'etsim[ray]'") from err
-    ray.init(address=None if address == "local" else address, ignore_reinit_error=True, log_to_driver=False)
-    task: Callable = ray.remote(_star)
-    pending = [task.remote(a) for a in args]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        yield ray.get(ready[0])

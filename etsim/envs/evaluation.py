@@ -7,16 +7,21 @@
                                       (agent_summary; paired_agents for each compare_to baseline)
     OUT/table.md                      one row per agent, a paired block per baseline (vo_table)
     OUT/<agent>/<scene>_<i>/gt.tum    true camera poses (TUM), est.tum the estimate, episode.npz the log
+    OUT/<agent>/<scene>_<i>/metrics.json  the episode's row and its settings' digest, written last
 
-Every file is written atomically. Episode ``i`` of every scene runs with seed ``seed + i`` for every
-agent, so agents meet the same sensors; the same seed gives the same results, timings excepted
-(``wall_s_per_sim_s``, ``agent_s_per_sim_s``). Agents are anything with ``name``, ``reset(obs, info,
-sensor)`` and ``act(obs, info)`` (:class:`VOAgent`; the ``agents`` package implements it), made per
-scene by a factory that is given the env (its slots ``config.max_features`` and mode).
+Every file is written atomically; ``results.json`` once, at the end. Episodes run one after another, in
+worker processes or on a Ray cluster (:func:`run_episode_task`, :mod:`etsim.tasks`), with the same
+results at the same thread count; a killed run resumes at the episodes without a ``metrics.json``.
+Episode ``i`` of every scene runs with seed ``seed + i`` for every agent, so agents meet the same
+sensors; the same seed gives the same results, timings excepted (``wall_s_per_sim_s``,
+``agent_s_per_sim_s``). Agents are anything with ``name``, ``reset(obs, info, sensor)`` and
+``act(obs, info)`` (:class:`VOAgent`; the ``agents`` package implements it), made per episode by a
+factory that is given the env (its slots ``config.max_features`` and mode).
 """
 
 from __future__ import annotations
 
+import hashlib
 import json
 import math
 import time
@@ -30,13 +35,15 @@ import numpy as np
 from tqdm import tqdm
 
 import etsim
-from etsim.envs.config import load_env_config
+from etsim.envs.config import EnvConfig, load_env_config
 from etsim.envs.event_vo import EventVOEnv
 from etsim.errors import EtsimError
 from etsim.eval.comparison import compare_methods, most_pairs, paired_block
 from etsim.eval.trackers import Sensor
 from etsim.files import atomic_path, write_text_atomic
 from etsim.scene.library import resolve_scene
+from etsim.scene.spec import SceneSpec
+from etsim.tasks import run_tasks
 from etsim.vo.metrics import trajectory_metrics
 from etsim.vo.track_error import error_walk_px, errors_after_first_sight, first_sight_offsets_px
 from etsim.vo.tum import write_tum
@@ -62,6 +69,8 @@ TABLE_COLUMNS = (
 PAIRED_METRICS = ("ATE_rmse_m", "RPE_trans_m", "drift_pct", "rot_drift_deg_per_m")
 #: Metrics that measure the machine, not the episode: left out of "same seed, same results".
 TIMING_KEYS = ("wall_s", "wall_s_per_sim_s", "agent_s_per_sim_s")
+#: An episode's file, written after its others: its results.json row and the digest of its settings.
+EPISODE_FILE = "metrics.json"
 
 
 class VOAgent(Protocol):
@@ -337,6 +346,86 @@ def agent_summary(rows: list[dict[str, Any]]) -> dict[str, Any]:
     return {"mean": mean_metrics(rows), "sem": sem_metrics(rows), "episodes": rows}
 
 
+@dataclass(frozen=True)
+class EpisodeTask:
+    """One episode of one agent in plain values: it pickles for processes and Ray (a module-level factory)."""
+
+    factory: AgentFactory
+    name: str
+    env_id: str
+    scene: str
+    spec_json: str
+    config_json: str
+    seed: int
+    episode: str
+    image_rate_hz: float
+    folder: str
+    digest: str
+    on_episode: Callable[[EpisodeLog, Path], None] | None
+
+
+#: The env of this process's last episode, by (env id, scene, config): the next episode in the same
+#: scene resets it (the same as a new env, by seed), instead of building the scene and renderer again.
+_ENV: dict[tuple[str, str, str], gym.Env] = {}
+
+
+def _episode_env(task: EpisodeTask) -> gym.Env:
+    """The env for ``task``: this process's last one when it has the same scene and config."""
+    key = (task.env_id, task.spec_json, task.config_json)
+    if key not in _ENV:
+        close_episode_env()
+        spec = SceneSpec.model_validate_json(task.spec_json)
+        cfg = EnvConfig.model_validate_json(task.config_json)
+        _ENV[key] = gym.make(task.env_id, scene=spec, config=cfg, render_mode="rgb_array")
+    return _ENV[key]
+
+
+def close_episode_env() -> None:
+    """Close the env :func:`run_episode_task` keeps between episodes."""
+    while _ENV:
+        _ENV.popitem()[1].close()
+
+
+def run_episode_task(task: EpisodeTask) -> tuple[str, str, dict[str, Any]]:
+    """Play one episode, write its files (``metrics.json`` last: the episode is finished); its row.
+
+    Returns ``(agent name, episode, results.json row)``; ``task.on_episode(log, folder)`` runs after
+    the log's files are written, in the process that played the episode.
+    """
+    env = _episode_env(task)
+    log = run_logged_episode(
+        env,
+        task.factory(env.unwrapped),
+        seed=task.seed,
+        name=task.name,
+        scene=task.scene,
+        episode=task.episode,
+        image_rate_hz=task.image_rate_hz,
+    )
+    folder = Path(task.folder)
+    write_tum(folder / "gt.tum", log.t, log.T_wc_gt)
+    write_tum(folder / "est.tum", log.t, log.T_wc_est)
+    log.save(folder / "episode.npz")
+    if task.on_episode is not None:
+        task.on_episode(log, folder)
+    row = episode_metrics(log)
+    record = {"settings_sha256": task.digest, "metrics": row}
+    write_text_atomic(folder / EPISODE_FILE, json.dumps(record, indent=1))
+    return task.name, task.episode, row
+
+
+def finished_episode(folder: Path, digest: str) -> dict[str, Any] | None:
+    """The row of an episode finished in ``folder`` with the settings of ``digest``; None if there is none."""
+    path = folder / EPISODE_FILE
+    try:
+        record = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(record, dict) or record.get("settings_sha256") != digest:
+        return None
+    return record.get("metrics")
+
+
 def evaluate_vo(
     agents: dict[str, AgentFactory],
     scenes: list[str],
@@ -350,6 +439,10 @@ def evaluate_vo(
     image_rate_hz: float = IMAGE_RATE_HZ,
     on_episode: Callable[[EpisodeLog, Path], None] | None = None,
     compare_to: Sequence[str] = (),
+    workers: int = 1,
+    ray_address: str | None = None,
+    threads: int | None = None,
+    settings: dict[str, Any] | None = None,
 ) -> dict[str, Any]:
     """Run every agent on ``episodes`` episodes of ``seconds`` per scene; write the files of the module doc.
 
@@ -358,6 +451,13 @@ def evaluate_vo(
     CLI writes its recording there). Each agent named in ``compare_to`` is a baseline every other agent
     is paired with, episode by episode (``results.json``'s ``paired``: :func:`paired_agents`). Returns
     the results dict written to ``results.json``.
+
+    The episodes run as :func:`etsim.tasks.run_tasks` runs them: in ``workers`` processes or on the Ray
+    cluster at ``ray_address``, torch and numba on ``threads`` threads each; the factories and
+    ``on_episode`` must then pickle (module-level functions, ``functools.partial``). An episode whose
+    folder holds a ``metrics.json`` of the same settings (these arguments, the episode's seed, the
+    per-episode thread count and ``settings``: what else the agents depend on, such as a checkpoint) is
+    not run again: a killed run resumes at the episodes it had not finished.
     """
     if not agents or not scenes or episodes < 1 or not seconds > 0:
         raise EtsimError(
@@ -376,39 +476,48 @@ def evaluate_vo(
     cfg = load_env_config(cfg.model_dump(mode="json"))  # validated again with the new length
     out = Path(out)
     env_id = next(i for i, s in etsim.ENV_IDS.items() if s == stereo)
-    rows: dict[str, list[dict[str, Any]]] = {name: [] for name in agents}
-    total = len(agents) * len(scenes) * episodes * cfg.n_steps
-    with tqdm(total=total, desc="eval vo", unit="step", disable=None) as bar:
-        for scene, spec in zip(scenes, specs, strict=True):
-            env = gym.make(env_id, scene=spec, config=cfg, render_mode="rgb_array")
-            try:
-                for name, factory in agents.items():
-                    agent = factory(env.unwrapped)
-                    for i in range(episodes):
-                        episode = f"{Path(scene).stem}_{i:03d}"
-                        bar.set_postfix_str(f"{name} {episode}")
-                        log = run_logged_episode(
-                            env,
-                            agent,
-                            seed=seed + i,
-                            name=name,
-                            scene=scene,
-                            episode=episode,
-                            image_rate_hz=image_rate_hz,
-                        )
-                        folder = out / name / episode
-                        write_tum(folder / "gt.tum", log.t, log.T_wc_gt)
-                        write_tum(folder / "est.tum", log.t, log.T_wc_est)
-                        log.save(folder / "episode.npz")
-                        rows[name].append(episode_metrics(log))
-                        if on_episode is not None:
-                            on_episode(log, folder)
-                        bar.update(cfg.n_steps)
-            finally:
-                env.close()
+    per_episode_threads = threads if threads is not None else (1 if workers > 1 or ray_address else None)
+    rows: dict[tuple[str, str], dict[str, Any]] = {}
+    order, tasks = [], []
+    for scene, spec in zip(scenes, specs, strict=True):
+        for name, factory in agents.items():
+            for i in range(episodes):
+                episode = f"{Path(scene).stem}_{i:03d}"
+                common = {"env_id": env_id, "scene": scene, "spec_json": spec.model_dump_json()}
+                common |= {"config_json": cfg.model_dump_json(), "seed": seed + i, "episode": episode}
+                digest = _settings_digest(
+                    {**common, "name": name, "image_rate_hz": image_rate_hz, "threads": per_episode_threads},
+                    settings or {},
+                )
+                folder = out / name / episode
+                order.append((name, episode))
+                done = finished_episode(folder, digest)
+                if done is not None:
+                    rows[name, episode] = done
+                    continue
+                task = EpisodeTask(
+                    factory=factory,
+                    name=name,
+                    image_rate_hz=image_rate_hz,
+                    folder=str(folder),
+                    digest=digest,
+                    on_episode=on_episode,
+                    **common,
+                )
+                tasks.append((task,))
+    results_of = run_tasks(run_episode_task, tasks, workers=workers, ray_address=ray_address, threads=threads)
+    with tqdm(total=len(order), initial=len(rows), desc="eval vo", unit="episode", disable=None) as bar:
+        try:
+            for name, episode, row in results_of:
+                rows[name, episode] = row
+                bar.set_postfix_str(f"{name} {episode}")
+                bar.update()
+        finally:
+            close_episode_env()
+    by_agent = {name: [rows[n, e] for n, e in order if n == name] for name in agents}
     results = {
-        "agents": {name: agent_summary(r) for name, r in rows.items()},
-        "paired": {b: paired_agents(rows, b) for b in compare_to},
+        "agents": {name: agent_summary(r) for name, r in by_agent.items()},
+        "paired": {b: paired_agents(by_agent, b) for b in compare_to},
         "env": env_id,
         "scenes": list(scenes),
         "episodes": episodes,
@@ -419,6 +528,12 @@ def evaluate_vo(
     write_text_atomic(out / "results.json", json.dumps(results, indent=1))
     write_text_atomic(out / "table.md", vo_table(results))
     return results
+
+
+def _settings_digest(episode: dict[str, Any], settings: dict[str, Any]) -> str:
+    """SHA-256 of what an episode's row depends on: its ``metrics.json`` is reused only under the same."""
+    text = json.dumps({"episode": episode, "settings": settings}, sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _cell(value: float | None) -> str:
