@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import functools
 import multiprocessing
+import os
 from collections.abc import Callable, Iterator
+from pathlib import Path
 from typing import Any
 
 from etsim.errors import EtsimError
@@ -71,7 +73,15 @@ def _run_on_ray(task: Callable[..., Any], args: list[tuple], address: str, threa
         import ray
     except ImportError as err:
         raise EtsimError("--ray needs the ray package: pip install 'etsim[ray]'") from err
-    ray.init(address=None if address == "local" else address, ignore_reinit_error=True, log_to_driver=False)
+    local = address == "local"
+    # A local cluster's workers import etsim from where this process did (a cluster's have it installed).
+    path = os.pathsep.join([str(Path(__file__).resolve().parents[1]), os.environ.get("PYTHONPATH", "")])
+    ray.init(
+        address=None if local else address,
+        runtime_env={"env_vars": {"PYTHONPATH": path}} if local else None,
+        ignore_reinit_error=True,
+        log_to_driver=False,
+    )
     remote = ray.remote(num_cpus=threads)(_in_worker)
     pending = [remote.remote(task, threads, a) for a in args]
     while pending:

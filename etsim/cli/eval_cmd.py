@@ -3,10 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import functools
 from pathlib import Path
 
 from agents.etramamba import default_checkpoint
 from etsim.cli import eval_replay_cmd, eval_vo_cmd
+from etsim.cli.arg_types import positive_int
 from etsim.data.manifest import load_manifest
 from etsim.eval.tables import ablation_table, comparison_table, motion_table, results_table
 from etsim.eval.tracking_eval import SequenceInputs, evaluate
@@ -56,19 +58,39 @@ def add_parser(sub: argparse._SubParsersAction) -> None:
         help="a method of --methods (repeatable) every other method is paired with, sequence by sequence: "
         "mean difference, 95%% bootstrap interval, wins/ties/losses (results.json 'comparisons', table.md)",
     )
+    t.add_argument(
+        "--workers",
+        type=positive_int,
+        default=1,
+        help="sequences in parallel processes (default 1); the same results as one process at --threads",
+    )
+    t.add_argument(
+        "--ray",
+        default=None,
+        metavar="ADDRESS",
+        help="run the sequences on the Ray cluster at ADDRESS ('local' starts one on this machine)",
+    )
+    t.add_argument(
+        "--threads",
+        type=positive_int,
+        help="CPU threads for torch and numba per sequence (default: theirs, one per core; 1 with "
+        "--workers or --ray); scores depend on it at float rounding (etsim.threads)",
+    )
     t.add_argument("--out", type=Path, required=True)
     t.set_defaults(run=run_tracking)
     eval_vo_cmd.add_parser(actions)
     eval_replay_cmd.add_parser(actions)
 
 
+def _draw(out: Path, seq: SequenceInputs, preds: dict[str, dict]) -> None:
+    """One PNG of the sequence's tracks: GT and every method's (module-level: it pickles for workers)."""
+    image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
+    write_png(out / "plots" / f"{seq.id}.png", image)
+
+
 def run_tracking(args: argparse.Namespace) -> None:
     """Evaluate (one PNG of tracks per sequence as it goes), write table.md and print it."""
     methods = [m.strip() for m in args.methods.split(",") if m.strip()]
-
-    def draw(seq: SequenceInputs, preds: dict[str, dict]) -> None:
-        image = track_plot(seq.ref_gray, seq.gt_xy, {m: p["xy"] for m, p in preds.items()})
-        write_png(args.out / "plots" / f"{seq.id}.png", image)
 
     checkpoints = args.checkpoint
     if not checkpoints and any(m.partition(":")[0] == "etramamba" for m in methods):  # the shipped ones
@@ -78,11 +100,14 @@ def run_tracking(args: argparse.Namespace) -> None:
         args.split,
         methods,
         args.out,
-        draw,
+        functools.partial(_draw, args.out),
         checkpoints=checkpoints,
         ablation=args.ablation,
         streaming=args.streaming,
         compare_to=args.compare_to,
+        workers=args.workers,
+        ray_address=args.ray,
+        threads=args.threads,
     )
     label = load_manifest(args.dataset)["name"]
     table = results_table(results, label) + "\n" + motion_table(results, label)

@@ -8,7 +8,9 @@ maps metric names (:mod:`etsim.eval.metrics`) to floats, 3D ones only for method
 (:mod:`etsim.eval.comparison`); ``motion_px_per_step`` is each sequence's :func:`image_motion`;
 ``models`` describes the learned methods. Predictions: ``predictions/<method>/<scene>/<key>.txt`` rows
 ``id t x y`` (floats, as the DeepEvT / ETAP scripts read them) and ``.npz`` beside them with ``xy``,
-``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``.
+``confidence`` and, where measured, ``xyz_cam``, ``depth``, ``disparity``. ``sequences/<scene>/<key>.json``
+keeps each finished sequence's scores with its settings' digest: a killed run resumes at the others,
+in this process, in worker processes or on Ray (:func:`evaluate_sequence`, :mod:`etsim.tasks`).
 
 A 3D estimate a tracker could not make at a step (NaN: no stereo match, no depth) is scored as its last
 measured one for that point, or, before any, as the point's 2D position at the median measured depth
@@ -18,6 +20,7 @@ of that step: a tracker is judged on what it would report, not excused for a mis
 from __future__ import annotations
 
 import functools
+import hashlib
 import itertools
 import json
 from collections.abc import Callable, Sequence
@@ -28,7 +31,7 @@ import numpy as np
 from tqdm import tqdm
 
 from etsim.data.manifest import load_manifest
-from etsim.data.scene_file import SceneFile
+from etsim.data.scene_file import SceneFile, file_checksum
 from etsim.errors import ConfigError, EtsimError
 from etsim.eval.baselines import BASELINES
 from etsim.eval.comparison import compare_methods, scene_of
@@ -39,6 +42,7 @@ from etsim.events.types import to_us
 from etsim.files import atomic_path, write_text_atomic
 from etsim.geometry import backproject, transform_points
 from etsim.models.etramamba import ETraMamba, count_parameters
+from etsim.tasks import run_tasks
 from etsim.train.checkpoint import load_model
 
 #: Method families that need a trained checkpoint; each checkpoint becomes ``<family>+depth`` (a mono+depth
@@ -242,6 +246,65 @@ def write_predictions(out: Path, name: str, seq: SequenceInputs, pred: dict[str,
         np.savez_compressed(tmp, timestamps=seq.timestamps, **pred)
 
 
+#: The folder under the output that keeps each finished sequence's scores: ``<scene>/<key>.json``.
+SEQUENCE_DIR = "sequences"
+
+
+@dataclass(frozen=True)
+class SequenceTask:
+    """One sequence for every method, in plain values: it pickles for worker processes and Ray."""
+
+    root: str
+    entry: dict
+    methods: tuple[str, ...]
+    checkpoints: tuple[str, ...]
+    ablation: bool
+    streaming: bool
+    out: str
+    digest: str
+    on_sequence: Callable[[SequenceInputs, dict[str, dict]], None] | None
+
+
+@functools.lru_cache(maxsize=1)
+def _resolved(
+    methods: tuple[str, ...], checkpoints: tuple[str, ...], ablation: bool
+) -> dict[str, Callable[[], PointTracker]]:
+    """:func:`resolve_methods`, once per process for the same arguments: a worker loads each model once."""
+    return resolve_methods(list(methods), [Path(p) for p in checkpoints], ablation)
+
+
+def evaluate_sequence(task: SequenceTask) -> tuple[str, float, dict[str, dict]]:
+    """Run every method on one sequence; write its predictions, then its scores file (it is finished).
+
+    Returns ``(sequence id, image motion, {method: metrics})``; ``task.on_sequence(seq, predictions)``
+    runs before the scores file is written, in the process that ran the sequence.
+    """
+    out = Path(task.out)
+    seq = load_sequence(Path(task.root), task.entry)
+    preds, scores = {}, {}
+    for name, factory in _resolved(task.methods, task.checkpoints, task.ablation).items():
+        preds[name] = run_method(factory(), seq, name, task.streaming)
+        write_predictions(out, name, seq, preds[name])
+        scores[name] = score(seq, preds[name])
+    if task.on_sequence is not None:
+        task.on_sequence(seq, preds)
+    motion = image_motion(seq)
+    record = {"settings_sha256": task.digest, "motion_px_per_step": motion, "scores": scores}
+    write_text_atomic(out / SEQUENCE_DIR / f"{seq.id}.json", json.dumps(record, indent=1))
+    return seq.id, motion, scores
+
+
+def finished_sequence(out: Path, seq_id: str, digest: str) -> tuple[float, dict[str, dict]] | None:
+    """A sequence's ``(image motion, scores)`` finished under ``out`` with the settings of ``digest``."""
+    try:
+        record = json.loads((out / SEQUENCE_DIR / f"{seq_id}.json").read_text())
+    except (OSError, json.JSONDecodeError):
+        return None
+    if not isinstance(record, dict) or record.get("settings_sha256") != digest:
+        return None
+    return record["motion_px_per_step"], record["scores"]
+
+
 def evaluate(
     root: Path,
     split: str,
@@ -252,6 +315,9 @@ def evaluate(
     ablation: bool = False,
     streaming: bool = False,
     compare_to: Sequence[str] = (),
+    workers: int = 1,
+    ray_address: str | None = None,
+    threads: int | None = None,
 ) -> dict:
     """Run every method on every sequence of ``split``; write predictions and ``results.json``.
 
@@ -261,27 +327,48 @@ def evaluate(
     (``results.json``'s ``comparisons``: :func:`~etsim.eval.comparison.compare_methods`); each sequence's
     :func:`image_motion` is ``motion_px_per_step``.
     ``on_sequence(seq, {method: prediction})`` is called after each sequence (the CLI draws it).
+
+    The sequences run as :func:`etsim.tasks.run_tasks` runs them: in ``workers`` processes or on the Ray
+    cluster at ``ray_address``, torch and numba on ``threads`` threads each (``on_sequence`` must then
+    pickle). A sequence whose ``sequences/<id>.json`` holds the same settings (its manifest entry, the
+    methods, the checkpoints' bytes, the options, the per-sequence thread count) is not run again: a
+    killed run resumes at the sequences it had not finished; ``results.json`` is written once, at the end.
     """
     root, out = Path(root), Path(out)
-    factories = resolve_methods(methods, list(checkpoints), ablation)
+    key = (tuple(methods), tuple(str(p) for p in checkpoints), ablation)
+    factories = _resolved(*key)
     unknown = [b for b in compare_to if b not in factories]
     if unknown:
         raise ConfigError(f"compare to {unknown[0]!r}: not among the methods run, {list(factories)}")
     entries = [s for s in load_manifest(root)["sequences"] if s["split"] == split]
     if not entries:
         raise EtsimError(f"{root}: no sequences in split {split!r}")
-    per_method: dict[str, dict[str, dict]] = {name: {} for name in factories}
-    motion: dict[str, float] = {}
-    for entry in tqdm(entries, desc=f"eval {split}", unit="seq", disable=None):
-        seq = load_sequence(root, entry)
-        motion[seq.id] = image_motion(seq)
-        preds = {}
-        for name, factory in factories.items():
-            preds[name] = run_method(factory(), seq, name, streaming)
-            write_predictions(out, name, seq, preds[name])
-            per_method[name][seq.id] = score(seq, preds[name])
-        if on_sequence is not None:
-            on_sequence(seq, preds)
+    settings = {
+        "methods": list(factories),
+        "checkpoints": [file_checksum(Path(p)) for p in key[1]],
+        "streaming": streaming,
+        "threads": threads if threads is not None else (1 if workers > 1 or ray_address else None),
+    }
+    done: dict[str, tuple[float, dict[str, dict]]] = {}
+    tasks = []
+    for entry in entries:
+        text = json.dumps({"entry": entry, **settings}, sort_keys=True)
+        digest = hashlib.sha256(text.encode()).hexdigest()
+        finished = finished_sequence(out, entry["id"], digest)
+        if finished is not None:
+            done[entry["id"]] = finished
+            continue
+        task = SequenceTask(str(root), entry, *key, streaming, str(out), digest, on_sequence)
+        tasks.append((task,))
+    results_of = run_tasks(
+        evaluate_sequence, tasks, workers=workers, ray_address=ray_address, threads=threads
+    )
+    for seq_id, motion, scores in tqdm(
+        results_of, total=len(entries), initial=len(done), desc=f"eval {split}", unit="seq", disable=None
+    ):
+        done[seq_id] = motion, scores
+    ids = [entry["id"] for entry in entries]
+    per_method = {name: {i: done[i][1][name] for i in ids} for name in factories}
     results = {
         "dataset": str(root),
         "split": split,
@@ -291,7 +378,7 @@ def evaluate(
             for name, seqs in per_method.items()
         },
         "comparisons": {b: compare_methods(per_method, b, group_of=scene_of) for b in compare_to},
-        "motion_px_per_step": motion,
+        "motion_px_per_step": {i: done[i][0] for i in ids},
         "models": {
             name: {**f.args[0].cfg.model_dump(mode="json"), "parameters": count_parameters(f.args[0])}
             for name, f in factories.items()
