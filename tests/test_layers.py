@@ -9,7 +9,19 @@ import etsim
 
 #: Bottom to top; a module may import its own layer or any layer before it.
 LAYERS = [
-    {"errors", "config", "files", "geometry", "resources", "allocator", "kernel_isa", "threads"},
+    {
+        "errors",
+        "config",
+        "files",
+        "segments",
+        "geometry",
+        "resources",
+        "allocator",
+        "kernel_isa",
+        "process",
+        "threads",
+        "tasks",
+    },
     {"scene"},
     {"sim"},
     {"render"},

@@ -11,18 +11,11 @@ it: a rerun never races a killed run's workers.
 
 from __future__ import annotations
 
-import ctypes
 import hashlib
 import json
-import multiprocessing
-import os
 import shutil
-import signal
 import subprocess
 import sys
-import threading
-import time
-from collections.abc import Callable, Iterable
 from pathlib import Path
 
 import h5py
@@ -39,7 +32,7 @@ from etsim.data.selection import select_sequences
 from etsim.errors import EtsimError
 from etsim.events.config import load_event_config
 from etsim.events.simulate import EVENT_FILES, TRACKING_FILE, SimulateJob, simulate
-from etsim.files import remove_temp_files, run_lock, share_lock, write_text_atomic
+from etsim.files import remove_temp_files, run_lock, write_text_atomic
 from etsim.geometry import invert_pose
 from etsim.render.frame import CameraView
 from etsim.scene import build_scene
@@ -47,12 +40,11 @@ from etsim.scene.build import BuiltScene
 from etsim.scene.generate import generate_scene
 from etsim.scene.spec import SceneSpec
 from etsim.sim import SceneSim
-from etsim.threads import set_cpu_threads
+from etsim.tasks import run_tasks
 from etsim.tracks.ground_truth import BodyPoints, BodyPoses, body_poses, detect_candidates, observe
 
 #: The lock file in the output folder, naming the PID of the run that writes there.
 LOCK = ".generate.lock"
-_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
 def code_version() -> str:
@@ -343,7 +335,8 @@ def generate_dataset(
             disable=progress is False,
         )
         try:
-            for sidecar in _run_tasks(args, workers, ray_address, out / LOCK):
+            tasks = run_tasks(generate_one, args, workers=workers, ray_address=ray_address, lock=out / LOCK)
+            for sidecar in tasks:
                 done[int(sidecar["scene"].rsplit("_", 1)[1])] = sidecar
                 bar.update()
                 bar.set_postfix(sequences=sum(d["n_sequences"] for d in done.values()))
@@ -366,72 +359,3 @@ def _check_same_config(cfg: DatasetConfig, out: Path) -> None:
             ) from None
         if old != cfg.model_dump(mode="json"):
             raise EtsimError(f"{path}: written by another dataset config; use a new --out folder")
-
-
-def _run_tasks(args: list[tuple], workers: int, ray_address: str | None, lock: Path) -> Iterable[dict]:
-    """Run the per-scene tasks: on Ray, in a process pool, or in this process; yield each sidecar."""
-    if not args:
-        return
-    if ray_address is not None:
-        yield from _run_on_ray(args, ray_address)
-    elif workers > 1:
-        ctx = multiprocessing.get_context("spawn")  # each worker makes its own GL context
-        initargs = (os.getpid(), str(lock))
-        with ctx.Pool(min(workers, len(args)), initializer=_init_worker, initargs=initargs) as pool:
-            yield from pool.imap_unordered(_star, args)
-            # The workers exit on their own: the with block's terminate() kills them, and a killed worker's
-            # semaphores are left to the resource tracker, which warned of them after 2 of 3 runs.
-            pool.close()
-            pool.join()
-    else:
-        for a in args:
-            yield generate_one(*a)
-
-
-def _init_worker(parent: int, lock: str) -> None:
-    """A pool worker's start: it dies with its parent, and shares the run's lock while it lives.
-
-    A worker whose parent died before this ran (its parent is no longer ``parent``) exits at once, since
-    a rerun may own the folder by now.
-    """
-    _die_with_parent()
-    if not share_lock(lock) or os.getppid() != parent:
-        os._exit(1)
-
-
-def _die_with_parent() -> None:
-    """Have this process killed when its parent dies: by Linux's PR_SET_PDEATHSIG, elsewhere by a thread."""
-    if sys.platform.startswith("linux"):
-        libc = ctypes.CDLL(None, use_errno=True)
-        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) != 0:
-            err = ctypes.get_errno()
-            raise OSError(err, f"prctl(PR_SET_PDEATHSIG): {os.strerror(err)}")
-    else:
-        threading.Thread(target=_exit_when_orphaned, args=(os.getppid(),), daemon=True).start()
-
-
-def _exit_when_orphaned(parent: int) -> None:
-    """Poll the parent PID twice a second; exit the process the moment the parent is gone."""
-    while os.getppid() == parent:
-        time.sleep(0.5)
-    os._exit(1)
-
-
-def _star(a: tuple) -> dict:
-    """A pool or Ray worker's task: one torch and one numba thread, since the workers use every core."""
-    set_cpu_threads(1)
-    return generate_one(*a)
-
-
-def _run_on_ray(args: list[tuple], address: str) -> Iterable[dict]:
-    """The per-scene task as remote functions on the Ray cluster at ``address`` (``local``: start one)."""
-    try:
-        import ray
-    except ImportError as err:
-        raise EtsimError("--ray needs the ray package: pip install 'etsim[ray]'") from err
-    ray.init(address=None if address == "local" else address, ignore_reinit_error=True, log_to_driver=False)
-    task: Callable = ray.remote(_star)
-    pending = [task.remote(a) for a in args]
-    while pending:
-        ready, pending = ray.wait(pending, num_returns=1)
-        yield ray.get(ready[0])
