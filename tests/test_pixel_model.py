@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from etsim.errors import ConfigError, EtsimError
-from etsim.events import pixel_model
+from etsim.events import cpu_kernels, pixel_model
 from etsim.events.config import EventConfig, load_event_config
 from etsim.events.noise import shot_noise_factor
 from etsim.events.pixel_model import EventSimulator, intensity01
@@ -205,11 +205,17 @@ def test_threshold_randomisation_is_per_sequence_and_in_range():
         (np.full((4, 5), 0.5, np.float32), float("nan"), "finite"),
     ],
 )
-def test_bad_frames_fail_clearly(frame, t, match):
-    sim = EventSimulator(4, 5, IDEAL, seed=0)
-    sim.step(np.full((4, 5), 0.5, np.float32), 0.0)
+@pytest.mark.parametrize("passes", ["fused", "torch"])
+def test_bad_frames_fail_clearly_and_leave_the_state_as_it_was(frame, t, match, passes):
+    sim, clean = (EventSimulator(4, 5, IDEAL, seed=0, passes=passes) for _ in range(2))
+    for s in (sim, clean):
+        s.step(np.full((4, 5), 0.5, np.float32), 0.0)
     with pytest.raises(EtsimError, match=match):
         sim.step(frame, t)
+    brighter = np.full((4, 5), 0.9, np.float32)  # log rises by ln 1.8 = 0.59: 2 ON events per pixel at 0.2
+    events = sim.step(brighter, 0.002)
+    assert len(events) == 2 * 20 and events["p"].all()
+    assert events.tobytes() == clean.step(brighter, 0.002).tobytes()
 
 
 def test_bad_configs_fail_clearly(tmp_path):
@@ -226,14 +232,14 @@ def test_bad_configs_fail_clearly(tmp_path):
 
 @pytest.mark.parametrize("preset", ["default", "clean", "noisy"])
 def test_compiled_walk_matches_torch_walk(monkeypatch, preset):
-    """The CPU's compiled walk gives the events of the torch walk that CUDA runs (here both on the CPU)."""
+    """The torch passes' compiled walk gives the events of the torch walk that CUDA runs (both on the CPU)."""
     tex = texture(30, 40)
     frames = [sliding(tex, 40, 0.6 * k) for k in range(20)]
     times = np.arange(20) * 1e-3
     cfg = load_event_config(preset)
-    a = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
+    a = by_pixel(run(EventSimulator(30, 40, cfg, seed=1, passes="torch"), frames, times))
     monkeypatch.setattr(pixel_model, "compiled_walk", lambda device: False)
-    b = by_pixel(run(EventSimulator(30, 40, cfg, seed=1), frames, times))
+    b = by_pixel(run(EventSimulator(30, 40, cfg, seed=1, passes="torch"), frames, times))
     assert len(a) > 200 and len(a) == len(b)
     assert np.array_equal(a[["x", "y", "p"]], b[["x", "y", "p"]])
     assert np.abs(a["t"] - b["t"]).max() <= 1
@@ -267,6 +273,78 @@ def test_events_do_not_depend_on_the_thread_count():
     finally:
         numba.set_num_threads(before)
     assert len(runs[0]) > 500 and runs[0].tobytes() == runs[1].tobytes()
+
+
+@pytest.mark.parametrize("preset", ["clean", "default", "noisy", "train"])
+def test_fused_pass_gives_the_events_of_the_torch_passes(preset):
+    """Same count, pixels and polarities; timestamps to 1 us (the fused pass has its own log and exp)."""
+    tex = texture(30, 40, seed=6)
+    times = np.arange(30) * 1e-3 + (np.arange(30) % 4) * 2e-4  # uneven intervals
+    frames = [sliding(tex, 40, 0.8 * k) for k in range(30)]
+    cfg = load_event_config(preset)
+    fused, torch_passes = (EventSimulator(30, 40, cfg, seed=2, passes=p) for p in ("fused", "torch"))
+    a, b = (by_pixel(run(sim, frames, times)) for sim in (fused, torch_passes))
+    assert len(a) == len(b) > 1000
+    assert np.array_equal(a[["x", "y", "p"]], b[["x", "y", "p"]])
+    assert np.abs(a["t"] - b["t"]).max() <= 1
+    sa, sb = fused.state_dict(), torch_passes.state_dict()
+    for k in ("lp", "log_prev", "diff"):  # to a few float32 ulps of values up to ln 255
+        np.testing.assert_allclose(sa[k], sb[k], rtol=0, atol=4e-6)
+    np.testing.assert_allclose(sa["ready"], sb["ready"], rtol=0, atol=0.5)  # dead-time ends, us
+    assert sa["rng"].tobytes() == sb["rng"].tobytes()  # the same random draws
+
+
+def test_fused_pass_resumes_from_a_state_dict_of_the_torch_passes():
+    tex = texture(20, 24)
+    frames = [sliding(tex, 24, 0.5 * k) for k in range(30)]
+    times = np.arange(30) * 1e-3
+    cfg = load_event_config("noisy")
+    a, b = (EventSimulator(20, 24, cfg, seed=4, passes=p) for p in ("torch", "fused"))
+    run(a, frames[:15], times[:15])
+    b.load_state_dict(a.state_dict())
+    rest_a, rest_b = (by_pixel(run(s, frames[15:], times[15:])) for s in (a, b))
+    assert len(rest_a) == len(rest_b) > 100
+    assert np.array_equal(rest_a[["x", "y", "p"]], rest_b[["x", "y", "p"]])
+    assert np.abs(rest_a["t"] - rest_b["t"]).max() <= 1
+
+
+def test_fused_log_and_exp_are_within_about_an_ulp_of_float64():
+    rng = np.random.default_rng(0)
+    x = np.exp(rng.uniform(0, 88, 20000)).astype(np.float32)
+    y = -np.concatenate([rng.uniform(0, 1e-3, 5000), rng.uniform(0, 20, 10000), rng.uniform(0, 87, 5000)])
+    y = y.astype(np.float32)
+    log, exp, expm1 = (np.empty_like(a) for a in (x, y, y))
+    _elementwise(x, y, log, exp, expm1)
+
+    def ulps(got: np.ndarray, want: np.ndarray) -> float:
+        return float(np.max(np.abs(got - want) / np.spacing(np.abs(want).astype(np.float32))))
+
+    assert ulps(log, np.log(x.astype(np.float64))) <= 1.0
+    assert ulps(exp, np.exp(y.astype(np.float64))) <= 1.5
+    assert ulps(expm1, np.expm1(y.astype(np.float64))) <= 1.5
+
+
+@numba.njit
+def _elementwise(x, y, log, exp, expm1):
+    for i in range(x.shape[0]):
+        log[i] = cpu_kernels._log(x[i])
+    for i in range(y.shape[0]):
+        exp[i], expm1[i] = cpu_kernels._exp_expm1(y[i])
+
+
+def test_passes_default_to_fused_on_the_cpu_and_follow_the_variable(monkeypatch):
+    monkeypatch.delenv(pixel_model.PASSES_ENV, raising=False)
+    assert EventSimulator(2, 2, IDEAL, seed=0).passes == "fused"
+    monkeypatch.setenv(pixel_model.PASSES_ENV, "torch")
+    assert EventSimulator(2, 2, IDEAL, seed=0).passes == "torch"
+    assert EventSimulator(2, 2, IDEAL, seed=0, passes="fused").passes == "fused"
+    monkeypatch.setenv(pixel_model.PASSES_ENV, "fast")
+    with pytest.raises(EtsimError, match=r"ETSIM_PIXEL_PASSES must be one of fused, torch, got 'fast'"):
+        EventSimulator(2, 2, IDEAL, seed=0)
+    with pytest.raises(EtsimError, match="passes must be one of"):
+        EventSimulator(2, 2, IDEAL, seed=0, passes="numba")
+    with pytest.raises(EtsimError, match="CPU only, not on cuda"):
+        EventSimulator(2, 2, IDEAL, seed=0, device="cuda", passes="fused")
 
 
 @pytest.mark.skipif(not torch.cuda.is_available(), reason="no CUDA device")

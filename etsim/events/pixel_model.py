@@ -1,4 +1,4 @@
-"""The DVS pixel array as a streaming torch model: linear intensity frames in, timestamped events out.
+"""The DVS pixel array as a streaming model: linear intensity frames in, timestamped events out.
 
 Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
 
@@ -15,18 +15,28 @@ Per pixel (v2e's front end, ESIM's per-event timing, a real pixel's dead time):
 5. shot noise (Poisson, v2e's intensity dependence and threshold scaling) and hot pixels fire through
    the same refractory logic and reset the reference.
 
-The full-frame work (lin-log, the low-pass solution) is a short chain of mostly in-place torch
-operations. Only the few pixels that can fire in a frame (a cheap bound on their signal range) go
-through the per-event walk: many small steps over few pixels. On the CPU, where a torch call costs
-microseconds, the selection and the walk run as one compiled loop over the pixels
-(:mod:`etsim.events.cpu_kernels`); on other devices they run here, vectorised in torch, with the same
-float32 arithmetic (a test keeps the two in step).
+Two implementations of one frame (``passes``), with the same float32 arithmetic:
+
+``"fused"`` (the CPU's default): one compiled pass per block of pixels does the frame check, lin-log,
+the low-pass, its bound, the leak, the choice of the pixels that can fire and their per-event walk
+(:func:`etsim.events.cpu_kernels.fused_frame`), so each pixel is read and written once per frame.
+
+``"torch"`` (CUDA's, and the CPU's with ``passes="torch"`` or ``ETSIM_PIXEL_PASSES=torch``): the
+full-frame work is a short chain of mostly in-place torch operations; only the few pixels that can
+fire in a frame (a cheap bound on their signal range) go through the per-event walk, which on the
+CPU runs compiled (:func:`etsim.events.cpu_kernels.walk_frame`) and elsewhere vectorised in torch.
+
+Both draw the same random numbers in the same order; their events agree in count, and in timestamps
+to 1 us (the fused pass's ``log`` / ``exp`` are its own, within about 1 ulp of torch's: see
+:mod:`etsim.events.cpu_kernels`). Tests keep the paths in step with each other and with the
+per-pixel reference (:mod:`etsim.events.reference`).
 """
 
 from __future__ import annotations
 
 import json
 import math
+import os
 from dataclasses import dataclass
 
 import numpy as np
@@ -34,7 +44,7 @@ import torch
 
 from etsim.errors import EtsimError
 from etsim.events.config import EventConfig
-from etsim.events.cpu_kernels import pack_events, walk_events
+from etsim.events.cpu_kernels import fused_events, linlog_block, pack_events, walk_events
 from etsim.events.noise import NoiseSampler, draw_pixel_params, shot_noise_factor
 from etsim.events.types import EVENT_DTYPE
 
@@ -48,6 +58,9 @@ CROSSING_TOLERANCE = 1e-6
 #: The cheap bounds that choose which pixels go through the exact crossing logic count a threshold as
 #: reached within this factor, so that their rounding never drops an event.
 NEAR_THRESHOLD = 1.0 - 1e-4
+#: The implementations of a frame (see the module's docstring) and the variable that picks one on the CPU.
+PASSES = ("fused", "torch")
+PASSES_ENV = "ETSIM_PIXEL_PASSES"
 
 
 def linlog(intensity: torch.Tensor, knee_dn: float) -> torch.Tensor:
@@ -68,14 +81,24 @@ class EventSimulator:
 
     The first frame only sets the state (no events). Timestamps are integer microseconds of the
     times passed to :meth:`step` (seconds). ``seed`` fixes every random draw, whatever the device.
+    ``passes`` picks the implementation (:data:`PASSES`, the module's docstring): by default
+    ``"fused"`` on the CPU (``"torch"`` where ``ETSIM_PIXEL_PASSES=torch``), ``"torch"`` elsewhere.
     """
 
     def __init__(
-        self, height: int, width: int, config: EventConfig, *, seed: int, device: str | torch.device = "cpu"
+        self,
+        height: int,
+        width: int,
+        config: EventConfig,
+        *,
+        seed: int,
+        device: str | torch.device = "cpu",
+        passes: str | None = None,
     ) -> None:
         self.height, self.width = int(height), int(width)
         self.seed = int(seed)
         self.device = torch.device(device)
+        self.passes = frame_passes(passes, self.device)
         self._rng = np.random.default_rng(self.seed)
         self.config = config.for_sequence(self._rng)
         params = draw_pixel_params(self.config, self.height * self.width, self._rng)
@@ -89,16 +112,22 @@ class EventSimulator:
         self._diff = put(params.initial_diff)
         self._lp = self._log_prev = None  # filtered and raw log intensity of the last frame
         n = self.height * self.width
-        # microseconds from the last frame's time until each pixel's dead time ends (<= 0: it is ready)
+        # microseconds from the start of the last frame interval until each pixel's dead time ends; the
+        # fused pass moves them to the last frame's time (by _shift_us, to at least -1: ready) at its next
+        # frame, the torch passes at the end of each (_shift_us stays 0)
         self._ready = torch.full((n,), -1.0, dtype=torch.float32, device=self.device)
+        self._shift_us = 0.0
         self._leak_dt: tuple[float, torch.Tensor | None] = (math.nan, None)
         self._t_us: float | None = None
-        self._compiled = compiled_walk(self.device)
-        frozen = {  # the per-pixel constants the compiled walk reads, as numpy views
+        self._compiled = self.passes == "torch" and compiled_walk(self.device)
+        frozen = {  # the per-pixel constants the compiled kernels read, as numpy views
             "tolerance": self._tolerance, "c_on": self._c_on, "neg_c_off": self._neg_c_off,
             "near_on": self._near_on, "near_off": self._near_off,
         }  # fmt: skip
-        self._frozen = {k: a.numpy() for k, a in frozen.items()} if self._compiled else None
+        compiled = self._compiled or self.passes == "fused"
+        self._frozen = {k: a.numpy() for k, a in frozen.items()} if compiled else None
+        # the fused pass writes each frame's state (lp, log, d, ready) here, then swaps it with the last
+        self._spare = tuple(np.empty(n, np.float32) for _ in range(4)) if self.passes == "fused" else None
 
     def _tensor(self, a: np.ndarray) -> torch.Tensor:
         return torch.as_tensor(np.ascontiguousarray(a), device=self.device)
@@ -112,7 +141,10 @@ class EventSimulator:
 
     def step(self, gray_linear: np.ndarray | torch.Tensor, t: float) -> np.ndarray:
         """Feed the linear-intensity frame (H, W) at time ``t`` s; return the events since the last call."""
-        x = self._check(gray_linear, t)
+        self._check_frame(gray_linear, t)
+        if self.passes == "fused":
+            return self._step_fused(gray_linear, t)
+        x = self._on_device(gray_linear, t)
         t1_us = float(t) * 1e6
         log1 = linlog(x, self.config.linlog_knee_dn)
         if self._t_us is None:
@@ -134,11 +166,53 @@ class EventSimulator:
             index, t_ev, on = self._fire(self._walkers(path, d_end), path, d_end, dt_us)
             self._diff = d_end
         self._lp, self._log_prev = path.lp_end, log1
-        noise = None if self._noise.silent else self._noise_events(x, t0_us, t1_us)
-        if noise is not None:
-            index, t_ev, on = (np.concatenate([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
+        index, t_ev, on = self._with_noise(x, t0_us, t1_us, index, t_ev, on)
         self._ready.sub_(dt_us).clamp_(min=-1.0)  # now relative to t1
         return pack_events(index, t_ev, on, t0_us, self.width)
+
+    def _step_fused(self, gray: np.ndarray | torch.Tensor, t: float) -> np.ndarray:
+        """:meth:`step` in one compiled pass per block of pixels (:func:`fused_events`), then the noise."""
+        if isinstance(gray, torch.Tensor):
+            gray = gray.detach().cpu().numpy()
+        x = np.ascontiguousarray(gray, dtype=np.float32).reshape(-1)
+        t1_us = float(t) * 1e6
+        cfg, knee = self.config, np.float32(self.config.linlog_knee_dn)
+        slope = np.float32(math.log(cfg.linlog_knee_dn) / cfg.linlog_knee_dn)
+        if self._t_us is None:
+            log1 = np.empty_like(x)
+            if linlog_block(x, knee, slope, np.float32(FULL_SCALE_DN), log1):
+                raise bad_intensities(float(np.min(x)), float(np.max(x)), t)
+            self._lp, self._log_prev = torch.from_numpy(log1.copy()), torch.from_numpy(log1)
+            self._t_us = t1_us
+            return np.zeros(0, EVENT_DTYPE)
+        t0_us = self._t_us
+        dt_us = t1_us - t0_us
+        dt = dt_us * 1e-6
+        frame = {
+            "knee": knee, "slope": slope, "full_scale": np.float32(FULL_SCALE_DN),
+            "knee_scale": np.float32(FULL_SCALE_DN + cfg.linlog_knee_dn),
+            "taus_scale": np.float32(dt * 2 * math.pi * cfg.cutoff_hz), "dt_s": np.float32(dt),
+            "shift_us": np.float32(self._shift_us), "dt_us": dt_us, "t_ref": self._t_ref,
+            "one_tol": np.float32(1.0 + CROSSING_TOLERANCE), "max_steps": np.float32(MAX_SUBSTEPS),
+            "lowpass": cfg.cutoff_hz > 0,
+        }  # fmt: skip
+        state = tuple(a.numpy() for a in (self._lp, self._log_prev, self._diff, self._ready))
+        events = fused_events(x, state, self._spare, self._leak.numpy(), self._frozen, frame)
+        if events is None:
+            raise bad_intensities(float(np.min(x)), float(np.max(x)), t)
+        self._lp, self._log_prev, self._diff, self._ready = (torch.from_numpy(a) for a in self._spare)
+        self._spare, self._t_us, self._shift_us = state, t1_us, dt_us
+        index, t_ev, on = self._with_noise(torch.from_numpy(x), t0_us, t1_us, *events)
+        return pack_events(index, t_ev, on, t0_us, self.width)
+
+    def _with_noise(
+        self, x: torch.Tensor, t0_us: float, t1_us: float, index: np.ndarray, t_ev: np.ndarray, on: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's events (pixel, us from its start, is ON) with its noise events after them."""
+        noise = None if self._noise.silent else self._noise_events(x, t0_us, t1_us)
+        if noise is None:
+            return index, t_ev, on
+        return tuple(np.concatenate([a, b]) for a, b in zip((index, t_ev, on), noise, strict=True))
 
     def _leak_over(self, dt: float) -> torch.Tensor:
         """Each pixel's leak over a frame of ``dt`` seconds, kept while frames come at one rate."""
@@ -146,23 +220,23 @@ class EventSimulator:
             self._leak_dt = (dt, self._leak * dt)
         return self._leak_dt[1]
 
-    def _check(self, gray: np.ndarray | torch.Tensor, t: float) -> torch.Tensor:
-        """The frame as a flat float32 tensor on the device, after checking shape, values and time."""
-        x = torch.as_tensor(gray)
-        if tuple(x.shape) != (self.height, self.width):
-            raise EtsimError(
-                f"frame has shape {tuple(x.shape)}; the sensor is (height, width) = {self.height, self.width}"
-            )
+    def _check_frame(self, gray: np.ndarray | torch.Tensor, t: float) -> None:
+        """Check a frame's shape and time (its values are checked where they are read)."""
+        shape = tuple(gray.shape)
+        if shape != (self.height, self.width):
+            sensor = (self.height, self.width)
+            raise EtsimError(f"frame has shape {shape}; the sensor is (height, width) = {sensor}")
         if not math.isfinite(t):
             raise EtsimError(f"frame time must be finite, got {t}")
         if self._t_us is not None and not float(t) * 1e6 > self._t_us:
             raise EtsimError(f"frame times must increase: got t = {t} s after t = {self._t_us * 1e-6} s")
-        x = x.to(device=self.device, dtype=torch.float32).reshape(-1)
+
+    def _on_device(self, gray: np.ndarray | torch.Tensor, t: float) -> torch.Tensor:
+        """The frame as a flat float32 tensor on the device, after checking its values."""
+        x = torch.as_tensor(gray).to(device=self.device, dtype=torch.float32).reshape(-1)
         lo, hi = (float(v) for v in torch.aminmax(x))
         if not (lo >= 0.0 and math.isfinite(hi)):
-            raise EtsimError(
-                f"frame at t = {t} s: intensities must be finite and >= 0 (linear), got min {lo}, max {hi}"
-            )
+            raise bad_intensities(lo, hi, t)
         return x
 
     def _walk_compiled(self, path: FramePath, dt_us: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -294,7 +368,7 @@ class EventSimulator:
             "lp": self._lp.cpu().numpy().copy(),
             "log_prev": self._log_prev.cpu().numpy().copy(),
             "diff": self._diff.cpu().numpy().copy(),
-            "ready": self._ready.cpu().numpy().copy(),
+            "ready": self._ready.sub(self._shift_us).clamp_(min=-1.0).cpu().numpy(),
             "t_us": np.array(self._t_us),
             "rng": np.frombuffer(rng_state, dtype=np.uint8).copy(),
         }
@@ -304,7 +378,7 @@ class EventSimulator:
         self._lp, self._log_prev, self._diff, self._ready = (
             self._tensor(np.array(state[k])) for k in ("lp", "log_prev", "diff", "ready")
         )
-        self._t_us = float(state["t_us"])
+        self._t_us, self._shift_us = float(state["t_us"]), 0.0
         self._rng.bit_generator.state = json.loads(bytes(np.asarray(state["rng"], dtype=np.uint8)).decode())
 
 
@@ -486,5 +560,26 @@ def flag(compare, a: torch.Tensor, b: torch.Tensor | float) -> torch.Tensor:
 
 
 def compiled_walk(device: torch.device) -> bool:
-    """Whether the frame's walk runs in the compiled kernel (:mod:`etsim.events.cpu_kernels`): on the CPU."""
+    """Whether the torch passes' walk runs in the compiled kernel (:func:`walk_frame`): on the CPU."""
     return device.type == "cpu"
+
+
+def frame_passes(passes: str | None, device: torch.device) -> str:
+    """The implementation of a frame (:data:`PASSES`) asked for, or the device's default; checked."""
+    where = "passes"
+    if passes is None and device.type == "cpu":
+        passes, where = os.environ.get(PASSES_ENV, "fused"), PASSES_ENV
+    if passes is None:
+        return "torch"
+    if passes not in PASSES:
+        raise EtsimError(f"{where} must be one of {', '.join(PASSES)}, got {passes!r}")
+    if passes == "fused" and device.type != "cpu":
+        raise EtsimError(f"the fused pixel pass runs on the CPU only, not on {device}; use passes='torch'")
+    return passes
+
+
+def bad_intensities(lo: float, hi: float, t: float) -> EtsimError:
+    """The error for the frame at ``t`` whose intensities (from ``lo`` to ``hi``) are not finite and >= 0."""
+    return EtsimError(
+        f"frame at t = {t} s: intensities must be finite and >= 0 (linear), got min {lo}, max {hi}"
+    )
