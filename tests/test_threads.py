@@ -25,6 +25,7 @@ if sys.argv[1] == "both":
     set_cpu_threads(1)
 else:
     torch.set_num_threads(1)
+torch.get_num_threads()  # torch's pool read before numba's layer starts, as an agent's model reads it
 sim = EventSimulator(64, 64, load_event_config("default"), seed=0)
 for i in range(2):
     sim.step(np.full((64, 64), 0.5 + 0.1 * i, np.float32), 0.001 * i)
