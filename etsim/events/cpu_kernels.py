@@ -11,9 +11,12 @@ logarithm and exponentials of the front: numba has no vectorised ``log`` / ``exp
 SVML, and its scalar libm calls cost more than the torch passes they replace, so :func:`_log` and
 :func:`_exp_expm1` are branch-free float32 versions (musl's ``logf``, Cephes' ``expf`` reduction, both
 within about 1 ulp) that LLVM vectorises. torch's CPU ``log`` / ``exp`` / ``expm1`` are SLEEF's
-vectorised routines picked at run time by CPU capability, and differ from any libm in the last bit
-for a good share of inputs, so the two paths' states differ by an ulp or so and an event's timestamp
-can differ by 1 us (rounded from a crossing time that moved by far less), never its count in the tests.
+vectorised routines picked at run time by CPU capability, and differ from any other implementation in
+the last bit for a good share of inputs, so the two paths' float32 states differ by an ulp or so. An
+event's time then moves by that difference over the slope of ``d``: by far under 1 us but on the
+slowest slopes (on 200 frames of ``office`` at 346 x 260, about 1 in 1,000 events differs by 1 us and a few
+by up to 20, where the float64 reference sides with either), and a crossing that ties with the end of
+a piece can fall on either side (there, one pixel of 90,000: 4 events of 2.1 M).
 
 :func:`walk_frame` is the walk alone, over the torch passes' arrays (``passes="torch"`` on the CPU),
 with the same per-pixel walk (:func:`_walk_pixel`). Pixels are cut into fixed blocks that write to

@@ -26,10 +26,11 @@ full-frame work is a short chain of mostly in-place torch operations; only the f
 fire in a frame (a cheap bound on their signal range) go through the per-event walk, which on the
 CPU runs compiled (:func:`etsim.events.cpu_kernels.walk_frame`) and elsewhere vectorised in torch.
 
-Both draw the same random numbers in the same order; their events agree in count, and in timestamps
-to 1 us (the fused pass's ``log`` / ``exp`` are its own, within about 1 ulp of torch's: see
-:mod:`etsim.events.cpu_kernels`). Tests keep the paths in step with each other and with the
-per-pixel reference (:mod:`etsim.events.reference`).
+Both draw the same random numbers in the same order. The fused pass's ``log`` / ``exp`` are its own,
+within about 1 ulp of torch's, so the two give the same events with timestamps to 1 us but for the
+rare crossing that a last-bit difference moves further (:mod:`etsim.events.cpu_kernels` says how
+rare). Tests keep the paths in step with each other and with the per-pixel reference
+(:mod:`etsim.events.reference`).
 """
 
 from __future__ import annotations
