@@ -117,22 +117,23 @@ def _linlog(xs, knee, slope):
 
 
 @numba.njit(cache=True, inline="always")
-def _lowpass_at(s, log0, delta, u0, taus):
-    """:func:`etsim.events.pixel_model.lowpass_at` for one pixel."""
+def _lowpass_at(s, log0, delta, u0, taus, own_exp):
+    """:func:`etsim.events.pixel_model.lowpass_at` for one pixel (``own_exp``: with :func:`_exp_expm1`)."""
     decay = -taus * s
-    return log0 + delta * s + math.exp(decay) * u0 + math.expm1(decay) * delta / taus
+    ex, em1 = _exp_expm1(decay) if own_exp else (math.exp(decay), math.expm1(decay))
+    return log0 + delta * s + ex * u0 + em1 * delta / taus
 
 
 @numba.njit(cache=True, inline="always")
-def _node(k, steps, log0, delta, u0, taus, lp_end):
+def _node(k, steps, log0, delta, u0, taus, lp_end, own_exp):
     """The low-pass output at ``k / steps`` of the frame (its ends exact: start and ``lp_end``)."""
     if k == 0:
         return log0 + u0
     if k == steps:
         return lp_end
     if steps == 2:
-        return _lowpass_at(_HALF, log0, delta, u0, taus)
-    return _lowpass_at(np.float32(k) / np.float32(steps), log0, delta, u0, taus)
+        return _lowpass_at(_HALF, log0, delta, u0, taus, own_exp)
+    return _lowpass_at(np.float32(k) / np.float32(steps), log0, delta, u0, taus, own_exp)
 
 
 @numba.njit(cache=True, inline="always")
@@ -155,9 +156,12 @@ def _select_one(lp, d, rd, l0, l1, lk, d_end, bulge, near_on, near_off):
 @numba.njit(cache=True, inline="always")
 def _walk_pixel(
     i, d, d_end, rd, lk, le, l0, dl, u, tau, bulge, tolerance, c_on, neg_c_off,
-    dt_us, t_ref, one_tol, max_steps, lowpass, ev_pixel, ev_t, ev_on, k_ev, end_ev,
+    dt_us, t_ref, one_tol, max_steps, lowpass, own_exp, ev_pixel, ev_t, ev_on, k_ev, end_ev,
 ):  # fmt: skip
     """Pixel ``i``'s crossings over the frame, piece by piece of its low-pass output.
+
+    The nodes inside the frame take ``exp`` from libm, as the torch walk's ``exp`` gives, or with
+    ``own_exp`` from :func:`_exp_expm1`, as the fused pass's front does.
 
     Writes its events from ``k_ev`` on; returns ``(d, dead-time end, next k_ev)`` at the frame's end,
     ``k_ev`` past ``end_ev`` when they do not fit.
@@ -168,12 +172,12 @@ def _walk_pixel(
     span = np.float32(dt_us) / steps
     rho = np.float32(t_ref) / span
     n_steps = int(steps)
-    node = _node(0, n_steps, l0, dl, u, tau, le) if n_steps > 1 else _F0
+    node = _node(0, n_steps, l0, dl, u, tau, le, own_exp) if n_steps > 1 else _F0
     for j in range(n_steps):
         if n_steps == 1:
             rise = d_end - d
         else:
-            nxt = _node(j + 1, n_steps, l0, dl, u, tau, le)
+            nxt = _node(j + 1, n_steps, l0, dl, u, tau, le, own_exp)
             rise = nxt - node + lk / steps
             node = nxt
         start = span * np.float32(j)
@@ -246,7 +250,7 @@ def walk_frame(
             dl, u, tau = (delta[i], u0[i], taus[i]) if lowpass else (_F0, _F0, _F1)
             d, rd, k_ev = _walk_pixel(
                 i, diff[i], out_diff[i], ready[i], leak[i], lp_end[i], log0[i], dl, u, tau, bulge[i],
-                tolerance[i], c_on[i], neg_c_off[i], dt_us, t_ref, one_tol, max_steps, lowpass,
+                tolerance[i], c_on[i], neg_c_off[i], dt_us, t_ref, one_tol, max_steps, lowpass, False,
                 ev_pixel, ev_t, ev_on, k_ev, end_ev,
             )  # fmt: skip
             if k_ev > end_ev:
@@ -352,7 +356,7 @@ def fused_frame(
             d, rd, k_ev = _walk_pixel(
                 i, diff[i], out_diff[i], out_ready[i], leak[i] * dt_s, out_lp[i], log0[i], delta[j], u0[j],
                 taus[j] if lowpass else _F1, bulge[j], tolerance[i], c_on[i], neg_c_off[i],
-                dt_us, t_ref, one_tol, max_steps, lowpass, ev_pixel, ev_t, ev_on, k_ev, end_ev,
+                dt_us, t_ref, one_tol, max_steps, lowpass, True, ev_pixel, ev_t, ev_on, k_ev, end_ev,
             )  # fmt: skip
             if k_ev > end_ev:
                 break
