@@ -118,6 +118,7 @@ def bench(width: int, height: int, n: int, n_ref: int, repeats: int) -> list[dic
                 **{f"{p}_fps_runs": [round(v, 1) for v in fps[p]] for p in PASSES},
                 **{f"{p}_Mev_s": round(best[p] * count / (n - 1) / 1e6, 2) for p in PASSES},
                 "fused_over_torch": round(best["fused"] / best["torch"], 2),
+                "fused_events": count,
                 "torch_events": len(events["torch"]),
                 **agreement(events["fused"], events["torch"]),
                 "reference_frames": n_ref,
