@@ -16,11 +16,13 @@ from etsim.errors import EtsimError
 AGENT_NAMES = ("etramamba", "klt", "oracle")
 
 
-def make_agent(name: str, max_features: int, checkpoint: str | Path | None = None) -> Agent:
-    """The agent ``name`` for an env with ``max_features`` slots; ``checkpoint`` for E-TraMamba."""
+def make_agent(
+    name: str, max_features: int, checkpoint: str | Path | None = None, device: str = "cpu"
+) -> Agent:
+    """The agent ``name`` for ``max_features`` env slots; E-TraMamba's ``checkpoint`` and torch ``device``."""
     kind, noise = parse_agent(name)
     if kind == "etramamba":
-        return ETraMambaAgent(checkpoint, max_features=max_features)
+        return ETraMambaAgent(checkpoint, max_features=max_features, device=device)
     if kind == "klt":
         return KLTAgent(max_features)
     return OracleAgent(noise=noise)

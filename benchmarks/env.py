@@ -20,8 +20,9 @@ The E-TraMamba agent runs the shipped ``checkpoints/small_mono/model.pt`` (``sma
 (same cost per window; re-detection can differ, as confidences do).
 
 Usage: python benchmarks/env.py [--seconds S] [--agents a,b] [--width W --height H] [--stereo]
-[--checkpoint CKPT | --random-model small_mono] [--threads N] [--repeats N] [--warmup S] [--open-loop]
-[--json PATH] [--quick].
+[--checkpoint CKPT | --random-model small_mono] [--device cpu|cuda] [--threads N] [--repeats N]
+[--warmup S] [--open-loop] [--json PATH] [--quick]. ``--device cuda`` runs E-TraMamba's model on the GPU (the
+env stays on the CPU).
 ``--open-loop`` replays the scene's path without the drift bound, so an agent that loses the camera in
 the closed loop (its episode ends early, its first steps' warm-up windows dominate) is timed over the
 whole episode too.
@@ -75,7 +76,7 @@ def play(name: str, args: argparse.Namespace, checkpoint: Path | None, seconds: 
     if args.open_loop:  # the scene's path, no drift bound: every agent timed over the whole episode
         config.update(pilot={"mode": "open_loop"}, termination={"max_drift_m": 1e9, "bounds_margin_m": 1e9})
     env = gym.make(env_id, scene=args.scene, config=config)
-    agent = make_agent(name, env.unwrapped.config.max_features, checkpoint)
+    agent = make_agent(name, env.unwrapped.config.max_features, checkpoint, args.device)
     start = time.perf_counter()
     obs, info = env.reset(seed=0)
     clock = time.perf_counter()
@@ -149,6 +150,7 @@ def main() -> None:
     parser.add_argument("--stereo", action="store_true")
     parser.add_argument("--checkpoint", type=Path, help="E-TraMamba model (default: the shipped small one)")
     parser.add_argument("--random-model", choices=PRESETS, help="random weights of this model preset instead")
+    parser.add_argument("--device", choices=("cpu", "cuda"), default="cpu", help="E-TraMamba's torch device")
     parser.add_argument("--threads", type=int, help="torch CPU threads (default: torch's; --quick: 1)")
     parser.add_argument("--repeats", type=int, help="timed episodes per agent (median; default 3)")
     parser.add_argument(
@@ -166,6 +168,8 @@ def main() -> None:
     args.seconds = args.seconds or (0.1 if args.quick else 2.0)
     args.repeats = args.repeats or (1 if args.quick else 3)
     args.warmup = args.seconds if args.warmup is None else args.warmup
+    if args.device == "cuda" and not torch.cuda.is_available():
+        parser.error("--device cuda: CUDA is not available")
     if args.repeats < 1 or not 0 <= args.warmup:
         parser.error(f"need --repeats >= 1 and --warmup >= 0, got {args.repeats} and {args.warmup}")
     args.width = args.width or (96 if args.quick else 346)
@@ -199,6 +203,7 @@ def main() -> None:
         if checkpoint is None
         else str(checkpoint if not args.random_model else args.random_model),
         "random_weights": bool(args.random_model) and args.checkpoint is None,
+        "device": args.device,
         "machine": machine(),
         "load_average_1min": {"before": load_before, "after": os.getloadavg()[0]},
         "agents": rows,

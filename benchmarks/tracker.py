@@ -296,8 +296,10 @@ def bench_flops(names: list[str]) -> list[dict]:
     return rows
 
 
-def bench_training(name: str, device: torch.device, args: argparse.Namespace) -> list[dict]:
-    """Windows/s and sequences/s of one optimiser step of config ``name``, for each backbone."""
+def bench_training(
+    name: str, device: torch.device, args: argparse.Namespace, batch_size: int = TRAIN_BATCH
+) -> list[dict]:
+    """Windows/s and sequences/s of one optimiser step of config ``name`` on ``batch_size`` windows."""
     defaults = TrainConfig(dataset="(synthetic)")
     amp = device.type == "cuda"  # the trainer's amp: auto
     per_sequence = 1 + len(windows_in(FLOP_STEPS, TRAIN_WINDOW))
@@ -308,7 +310,7 @@ def bench_training(name: str, device: torch.device, args: argparse.Namespace) ->
         model = ETraMamba(cfg).to(device).train()
         optimizer = torch.optim.AdamW(param_groups(model, defaults.weight_decay), lr=defaults.lr)
         gen = torch.Generator(device=device).manual_seed(0)
-        batch = synthetic_batch(cfg, TRAIN_BATCH, TRAIN_WINDOW, TRAIN_POINTS, device, gen)
+        batch = synthetic_batch(cfg, batch_size, TRAIN_WINDOW, TRAIN_POINTS, device, gen)
         inp, tgt = window_inputs(batch, device)
 
         def step(
@@ -326,15 +328,15 @@ def bench_training(name: str, device: torch.device, args: argparse.Namespace) ->
                 "config": name,
                 "backbone": backbone,
                 "parameters": count_parameters(model),
-                "batch": TRAIN_BATCH,
+                "batch": batch_size,
                 "points": TRAIN_POINTS,
                 "window": TRAIN_WINDOW,
                 "amp_bf16": amp,
                 "s_per_step": round(sec, 3),
                 "steps_timed": runs,
-                "windows_per_s": round(TRAIN_BATCH / sec, 2),
+                "windows_per_s": round(batch_size / sec, 2),
                 "windows_per_24_step_sequence": per_sequence,
-                "sequences_per_s": round(TRAIN_BATCH / sec / per_sequence, 3),
+                "sequences_per_s": round(batch_size / sec / per_sequence, 3),
             }
         )
         del model, optimizer, batch, inp, tgt
