@@ -9,7 +9,7 @@ $(VENV)/.installed: pyproject.toml
 	$(PY) -m pip install --quiet -e ".[test]"
 	touch $@
 
-.PHONY: demo test bench
+.PHONY: demo test bench gpu-check
 demo: $(VENV)/.installed
 	$(VENV)/bin/etsim demo
 
@@ -23,3 +23,7 @@ bench: $(VENV)/.installed
 	$(PY) benchmarks/dataset.py
 	$(PY) benchmarks/tracker.py
 	$(PY) benchmarks/env.py --threads 2
+
+# On a GPU machine (no network; .whl/ and .gl/ from benchmarks/gpu_wheels.sh carried): one JSON record.
+gpu-check:
+	bash benchmarks/gpu_check.sh

@@ -23,9 +23,11 @@ CPU at a tiny size (64 x 48, few frames, a tiny model preset, a 0.1 s loop) in w
 tests this script; its figures are not judged.
 
 Usage: python benchmarks/gpu_check.py [--dry-run] [--json PATH] [--commit SHA] [--tests-junit XML]
-Prints the JSON record alone on stdout (progress goes to stderr); writes it atomically to ``--json``
-(default ``results/gpu_check.json``, none for a dry run). Run on a GPU machine through
-``benchmarks/gpu_check.sh``, which installs the carried wheels and runs the CUDA tests first.
+[--budget-s S]. Prints the JSON record alone on stdout (progress goes to stderr); writes it atomically to
+``--json`` (default ``results/gpu_check.json``, none for a dry run). ``--commit`` names the commit where
+the copy has no ``.git``; no part starts past ``--budget-s`` seconds (its figures: not measured). Run on a
+GPU machine through ``benchmarks/gpu_check.sh``, which installs the carried wheels, runs the CUDA tests
+first and sets ``$ETSIM_GPU_CHECK_COMMAND``, the command the record names.
 """
 
 from __future__ import annotations
@@ -266,16 +268,16 @@ def loop_part(size: Size, device: torch.device, folder: Path) -> tuple[dict, dic
 
 
 def parts(folder: Path) -> dict[str, tuple[Callable[[Size, torch.device], tuple[dict, dict]], tuple]]:
-    """Each part's function and the figures it measures, in the order they run."""
+    """Each part's function and the figures it measures, in the order they run (untargeted training last)."""
     return {
         "render": (render_part, ("egl_render_fps",)),
         "events": (events_part, ("pixel_model_Mev_s",)),
         "latency": (latency_part, ("paper_ms_per_step_fp32", "paper_ms_per_step_bf16")),
-        "training": (training_part, ("paper_training_windows_per_s",)),
         "loop": (
             lambda size, device: loop_part(size, device, folder),
             ("loop_sim_s_per_wall_s", "loop_paper_sim_s_per_wall_s"),
         ),
+        "training": (training_part, ("paper_training_windows_per_s",)),
     }
 
 

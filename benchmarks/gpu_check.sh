@@ -67,4 +67,6 @@ else
 fi
 tests=()
 [ -f "$junit" ] && tests=(--tests-junit "$junit")
-python3 benchmarks/gpu_check.py "${tests[@]}" "$@"
+# No part starts past 420 s from here on (the last, ~1 min, then ends within the 8 minutes); an explicit
+# --budget-s in "$@" comes later and wins.
+python3 benchmarks/gpu_check.py --budget-s $((420 - SECONDS)) "${tests[@]}" "$@"
