@@ -106,7 +106,8 @@ def test_dry_run_figures_agree_with_their_details(dry):
     mamba = next(r for r in details["training"]["rows"] if r["backbone"] == "mamba")
     assert mamba["batch"] == 2 and mamba["window"] == 12
     windows_per_s = figures["paper_training_windows_per_s"]["value"]
-    assert windows_per_s == pytest.approx(2 / mamba["s_per_step"], abs=0.006)
+    s_per_step = mamba["s_per_step"]  # rounded to 1 ms: windows/s lies within what that rounding allows
+    assert 2 / (s_per_step + 5e-4) - 0.005 <= windows_per_s <= 2 / (s_per_step - 5e-4) + 0.005
     for name, key in (
         ("loop_sim_s_per_wall_s", "shipped_small_mono_closed_loop"),
         ("loop_paper_sim_s_per_wall_s", "random_model_open_loop"),
