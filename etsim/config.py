@@ -71,6 +71,11 @@ def load_yaml_model(model: type[M], path: str | Path) -> M:
     return validate(model, read_yaml(path), str(path))
 
 
+def preset_names(kind: str) -> tuple[str, ...]:
+    """The presets of the bundled ``configs/<kind>/``: its YAML files' names, sorted."""
+    return tuple(sorted(p.stem for p in (data_dir("configs") / kind).glob("*.yaml")))
+
+
 def load_preset(model: type[M], ref: str | Path, kind: str) -> M:
     """``ref`` as a YAML path, or the name of a preset in the bundled ``configs/<kind>/``.
 
@@ -81,7 +86,7 @@ def load_preset(model: type[M], ref: str | Path, kind: str) -> M:
         folder = data_dir("configs") / kind
         path = folder / f"{ref}.yaml"
         if not path.is_file():
-            names = ", ".join(sorted(p.stem for p in folder.glob("*.yaml")))
+            names = ", ".join(preset_names(kind))
             raise ConfigError(f"{kind} config {str(ref)!r}: not a .yaml file nor a preset ({names})")
     return load_yaml_model(model, path)
 

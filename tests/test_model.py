@@ -305,16 +305,31 @@ def test_missing_inputs_are_named():
         ETraMamba(cfg)(inp)
 
 
+def test_preset_names_are_the_yaml_files_of_the_folder(tmp_path, monkeypatch):
+    import etsim.config
+
+    (tmp_path / "train").mkdir()
+    for name in ("b_stage.yaml", "a_stage.yaml", "notes.md", "c.yml.bak"):
+        (tmp_path / "train" / name).write_text("epochs: 1\n")
+    monkeypatch.setattr(etsim.config, "data_dir", lambda name: tmp_path)
+    assert etsim.config.preset_names("train") == ("a_stage", "b_stage")
+
+
 @pytest.mark.parametrize(
-    ("kind", "module"), [("model", "etsim.models.config"), ("train", "etsim.train.config")]
+    ("module", "loader"),
+    [
+        ("etsim.models.config", "load_model_config"),
+        ("etsim.train.config", "load_train_config"),
+        ("etsim.events.config", "load_event_config"),
+    ],
 )
-def test_preset_lists_match_the_bundled_configs(kind, module):
+def test_every_bundled_preset_validates(module, loader):
     import importlib
 
-    from etsim.resources import data_dir
-
-    presets = importlib.import_module(module).PRESETS
-    assert set(presets) == {p.stem for p in (data_dir("configs") / kind).glob("*.yaml")}
+    mod = importlib.import_module(module)
+    assert len(mod.PRESETS) >= 4
+    for name in mod.PRESETS:
+        getattr(mod, loader)(name)
 
 
 @pytest.mark.parametrize(

@@ -7,10 +7,10 @@ from pathlib import Path
 import numpy as np
 import pydantic
 
-from etsim.config import StrictModel, load_preset
+from etsim.config import StrictModel, load_preset, preset_names
 
-#: The presets shipped in ``configs/events/``.
-PRESETS = ("clean", "default", "noisy", "train")
+#: The presets shipped in ``configs/events/`` (the names of its YAML files).
+PRESETS = preset_names("events")
 
 
 class EventConfig(StrictModel):

@@ -7,19 +7,10 @@ from typing import Literal
 
 import pydantic
 
-from etsim.config import StrictModel, load_preset
+from etsim.config import StrictModel, load_preset, preset_names
 
-#: The configurations shipped in ``configs/model/``.
-PRESETS = (
-    "paper_mono",
-    "paper_stereo",
-    "small_mono",
-    "small_stereo",
-    "small_mono_transformer",
-    "small_mono_multiscale",
-    "small_stereo_multiscale",
-    "small_stereo_concat",
-)
+#: The presets shipped in ``configs/model/`` (the names of its YAML files).
+PRESETS = preset_names("model")
 
 
 class ModelConfig(StrictModel):

@@ -7,37 +7,10 @@ from typing import Literal
 
 import pydantic
 
-from etsim.config import StrictModel, load_preset
+from etsim.config import StrictModel, load_preset, preset_names
 
-#: The training configurations shipped in ``configs/train/``.
-PRESETS = (
-    "small_mono",
-    "small_stereo",
-    "small_mono_unrolled",
-    "small_stereo_unrolled",
-    "small_mono_medium",
-    "small_stereo_medium",
-    "small_mono_medium_long",
-    "small_mono_resample",
-    "small_mono_multiscale",
-    "small_mono_fast",
-    "small_mono_fast_long",
-    "small_mono_fast_longer",
-    "small_mono_transposed",
-    "small_mono_vflip",
-    "small_mono_motion",
-    "small_mono_whole",
-    "small_mono_whole_long",
-    "small_mono_single",
-    "small_mono_medium2",
-    "small_stereo_fast",
-    "small_stereo_from_mono",
-    "small_stereo_long",
-    "small_stereo_shifted",
-    "small_mono_transformer",
-    "paper_mono",
-    "paper_stereo",
-)
+#: The presets shipped in ``configs/train/`` (the names of its YAML files).
+PRESETS = preset_names("train")
 
 
 class TrainConfig(StrictModel):
