@@ -1,27 +1,49 @@
-"""``etsim train --config CFG [--out DIR] [--resume]``: train E-TraMamba (one process, or under torchrun)."""
+"""``etsim train --config CFG | --recipe NAME [--out DIR] [--resume]``: train E-TraMamba, one run or a recipe.
+
+One process, or under torchrun; a recipe runs its stages in order (etsim.train.recipe).
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
+from etsim.config import preset_names
+from etsim.errors import EtsimError
 from etsim.train.config import PRESETS, load_train_config
+from etsim.train.recipe import DEFAULT_OUT, run_recipe
 from etsim.train.trainer import train
 
 
 def add_parser(sub: argparse._SubParsersAction) -> None:
     """Register ``train``."""
     p = sub.add_parser("train", help="train the tracker on a generated dataset")
-    p.add_argument(
-        "--config", required=True, help=f"a training config YAML or a preset ({', '.join(PRESETS)})"
+    what = p.add_mutually_exclusive_group(required=True)
+    what.add_argument("--config", help=f"a training config YAML or a preset ({', '.join(PRESETS)})")
+    what.add_argument(
+        "--recipe",
+        help="a recipe YAML or a bundled recipe "
+        f"({', '.join(preset_names('recipes'))}): its stages in order, each from the one before; "
+        "finished stages are skipped and a stopped one resumes",
     )
-    p.add_argument("--out", type=Path, help="run directory (default: out/train/<config name>)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        help=f"run directory (default: out/train/<config name>); with --recipe, the folder of the stages' "
+        f"run directories (default: {DEFAULT_OUT})",
+    )
     p.add_argument("--resume", action="store_true", help="continue the run in --out from its last.pt")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> None:
     """Train and print where the model went."""
+    if args.recipe is not None:
+        if args.resume:
+            raise EtsimError("--resume applies to --config: a --recipe rerun resumes by itself")
+        model = run_recipe(args.recipe, args.out or DEFAULT_OUT)
+        print(f"model: {model}; rerun the same command to continue after a stop")
+        return
     cfg = load_train_config(args.config)
     out = args.out or Path("out/train") / Path(args.config).stem
     model = train(cfg, out, resume=args.resume)
