@@ -21,7 +21,7 @@ unroll_steps: 48
 time_strides: [1, 2]
 warmup: true
 resample: true
-init_from: checkpoints/small_mono_stage9/model.pt
+init_from: out/train/small_mono_fast_longer/model.pt
 seed: 0
 amp: auto
 device: auto

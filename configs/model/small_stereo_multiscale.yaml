@@ -1,6 +1,6 @@
 # small_stereo with the shift correlations at two more scales, as small_mono_multiscale: 1 px cells out to
 # +-3 px (sub-pixel evidence for slow points) and 3 px cells out to +-9 px (fast points' first steps, beyond
-# the +-6 px of the 2 px cells). A probe (configs/train/small_stereo_fast.yaml, not shipped) starts it
+# the +-6 px of the 2 px cells). A probe (small_stereo_fast: removed, in git history at af9dadf31ab2) started it
 # from small_stereo's stage-3 weights, the new correlations' inputs at zero weight.
 mode: stereo
 backbone: mamba

@@ -1,5 +1,5 @@
-# Stage 7 of the shipped mono+depth model (into checkpoints/small_mono_stage7): the stage-6 weights
-# (checkpoints/small_mono_stage6, from configs/train/small_mono_multiscale.yaml) trained 12 epochs on the
+# Stage 7 of the shipped mono+depth model (configs/recipes/small_mono.yaml): the stage-6 weights
+# (configs/train/small_mono_multiscale.yaml) trained 12 epochs on the
 # 64 scenes of `medium`, every sequence both as recorded and at twice its speed (time_strides: every 2nd
 # step, the events of both steps merged), unrolled with the warm-up windows and resample. Why: the model
 # loses fast points most, and medium's training tracks move over 5 px per step in 19 % of cases against
@@ -7,7 +7,7 @@
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage6/model.pt
+init_from: out/train/small_mono_multiscale/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,11 +1,11 @@
-# Stage 9 of the shipped mono+depth model (into checkpoints/small_mono_stage9): the stage-8 weights
-# (checkpoints/small_mono_stage8, from configs/train/small_mono_fast_long.yaml) trained 12 epochs more the
+# Stage 9 of the shipped mono+depth model (configs/recipes/small_mono.yaml): the stage-8 weights
+# (configs/train/small_mono_fast_long.yaml) trained 12 epochs more the
 # same way (every `medium` sequence as recorded and at twice its speed), the learning rate restarted at
 # 1e-4. Why: the validation error still falls at the end of stage 8.
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage8/model.pt
+init_from: out/train/small_mono_fast_long/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,12 +1,12 @@
-# Stage 3 of the shipped mono+depth model (into checkpoints/small_mono_stage3): the stage-2 weights
-# (checkpoints/small_mono_stage2, from configs/train/small_mono_unrolled.yaml) trained on, unrolled with
+# Stage 3 of the shipped mono+depth model (configs/recipes/small_mono.yaml): the stage-2 weights
+# (configs/train/small_mono_unrolled.yaml) trained on, unrolled with
 # the warm-up windows as in stage 2, over the 64 training scenes of the `medium` dataset
 # (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Why: on
 # small's scenes the validation error flattens while the training loss keeps falling: more scenes, not
 # more epochs. Validation: medium's last 3 scenes, tracked whole.
 model: small_mono
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage2/model.pt
+init_from: out/train/small_mono_unrolled/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

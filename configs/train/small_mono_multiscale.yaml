@@ -1,5 +1,5 @@
-# Stage 6 of the shipped mono+depth model (into checkpoints/small_mono_stage6): the stage-5 weights
-# (checkpoints/small_mono_stage5, from configs/train/small_mono_resample.yaml) with shift correlations at
+# Stage 6 of the shipped mono+depth model (configs/recipes/small_mono.yaml): the stage-5 weights
+# (configs/train/small_mono_resample.yaml) with shift correlations at
 # two more scales (configs/model/small_mono_multiscale.yaml: 1 px cells to +-3 px, 3 px cells to +-9 px),
 # whose inputs start at zero weight, trained 16 epochs on the 64 scenes of `medium`, unrolled with the
 # warm-up windows and resample, as stage 5. Why: the stage-5 model loses fast points at their first step
@@ -8,7 +8,7 @@
 model: small_mono_multiscale
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage5/model.pt
+init_from: out/train/small_mono_resample/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,5 +1,5 @@
-# Stage 5 of the shipped mono+depth model (into checkpoints/small_mono_stage5): the stage-4 weights
-# (checkpoints/small_mono_stage4, from configs/train/small_mono_medium_long.yaml) trained 16 epochs more on
+# Stage 5 of the shipped mono+depth model (configs/recipes/small_mono.yaml): the stage-4 weights
+# (configs/train/small_mono_medium_long.yaml) trained 16 epochs more on
 # the same 64 scenes of `medium`, unrolled with the warm-up windows, with the patches re-read at every
 # iteration's estimates (resample: true; it has no weights of its own), so the second iteration sees
 # patches centred on the first one's estimate. Why: the stage-4 weights run so at inference alone already
@@ -7,7 +7,7 @@
 model: small_mono
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage4/model.pt
+init_from: out/train/small_mono_medium_long/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

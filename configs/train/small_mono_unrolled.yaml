@@ -1,12 +1,12 @@
-# Stage 2 of the shipped mono+depth model: the stage-1 weights (configs/train/small_mono.yaml ->
-# checkpoints/small_mono_stage1) trained unrolled, i.e. on whole 24-step sequences through the tracker's
+# Stage 2 of the shipped mono+depth model: the stage-1 weights (configs/train/small_mono.yaml,
+# configs/recipes/small_mono.yaml) trained unrolled, i.e. on whole 24-step sequences through the tracker's
 # window schedule, each window starting from the model's own estimates (etsim.train.unroll), so it learns
 # to correct the drift it carries in from earlier windows; with the warm-up windows [0, 2), [0, 4) before
 # [0, 6), so no new step starts more than 2 steps of motion from an estimate. Validation: the last 3 train
 # scenes, tracked whole. lr 1e-4 (the paper's; a tenth of stage 1's) for a fine-tune; batch 4 sequences.
 model: small_mono
 dataset: out/datasets/small
-init_from: checkpoints/small_mono_stage1/model.pt
+init_from: out/train/small_mono/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

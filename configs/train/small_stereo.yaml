@@ -1,4 +1,4 @@
-# Stage 1 of the earlier small stereo line (into checkpoints/small_stereo_stage1; the shipped stereo
+# Stage 1 of the earlier small stereo line (then stages 2-3: small_stereo_unrolled, small_stereo_medium; the shipped stereo
 # model starts from the mono+depth model instead: configs/train/small_stereo_from_mono.yaml): single
 # windows from the truth on the generated 'small' dataset (etsim dataset generate --config small --out
 # out/datasets/small). Validation: the last 3 train scenes. CPU budget, so not the paper's optimiser

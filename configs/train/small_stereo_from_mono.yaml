@@ -1,6 +1,6 @@
-# Stage 4 of the shipped stereo model (into checkpoints/small_stereo_stage4): the small stereo model with
+# Stage 4 of the shipped stereo model (configs/recipes/small_stereo.yaml): the small stereo model with
 # the concat fusion (configs/model/small_stereo_concat.yaml) started from the mono+depth model's stage-9
-# weights (checkpoints/small_mono_stage9), which track 2D far better than the earlier stereo line
+# weights (configs/train/small_mono_fast_longer.yaml), which track 2D far better than the earlier stereo line
 # (validation 1.74 px against 10.27 px). Everything but the disparity head carries over
 # (etsim.train.transfer: the patch CNN without the depth channel, the correlation MLP without the
 # depth-motion column, the fusion with the right view's columns at zero, the backbone, the x, y and
@@ -12,7 +12,7 @@
 model: small_stereo_concat
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_mono_stage9/model.pt
+init_from: out/train/small_mono_fast_longer/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,11 +1,11 @@
-# Stage 5, the last, of the shipped stereo model (into checkpoints/small_stereo): stage 4's weights
-# (checkpoints/small_stereo_stage4, from small_stereo_from_mono.yaml) trained 8 more epochs the same way
+# Stage 5, the last, of the shipped stereo model (configs/recipes/small_stereo.yaml; into
+# checkpoints/small_stereo): stage 4's weights (configs/train/small_stereo_from_mono.yaml) trained 8 more epochs the same way
 # with the learning rate restarted at 1e-4, as mono's stages 8 and 9. Why: the validation disparity error
 # still falls at the end of stage 4, and the model's 3D trails klt+stereo's.
 model: small_stereo_concat
 resample: true
 dataset: out/datasets/medium
-init_from: checkpoints/small_stereo_stage4/model.pt
+init_from: out/train/small_stereo_from_mono/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

@@ -1,12 +1,12 @@
-# Stage 3 of the earlier small stereo line (into checkpoints/small_stereo_stage3): the stage-2 weights
-# (checkpoints/small_stereo_stage2, from configs/train/small_stereo_unrolled.yaml) trained on, unrolled with
+# Stage 3 of the earlier small stereo line (its init_from is where stage 2 trains by default): the stage-2 weights
+# (configs/train/small_stereo_unrolled.yaml) trained on, unrolled with
 # the warm-up windows as in stage 2, over the 64 training scenes of the `medium` dataset
 # (configs/dataset/medium.yaml: another seed, so no scene in common with small's test split). Why: on
 # small's scenes the validation error flattens while the training loss keeps falling: more scenes, not
 # more epochs. Validation: medium's last 3 scenes, tracked whole.
 model: small_stereo
 dataset: out/datasets/medium
-init_from: checkpoints/small_stereo_stage2/model.pt
+init_from: out/train/small_stereo_unrolled/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24

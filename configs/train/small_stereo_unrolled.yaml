@@ -1,5 +1,5 @@
-# Stage 2 of the earlier small stereo line (into checkpoints/small_stereo_stage2): the stage-1 weights
-# (configs/train/small_stereo.yaml -> checkpoints/small_stereo_stage1) trained unrolled, i.e. on whole
+# Stage 2 of the earlier small stereo line (its init_from is where stage 1 trains by default): the stage-1 weights
+# (configs/train/small_stereo.yaml) trained unrolled, i.e. on whole
 # 24-step sequences through the tracker's window schedule, each window starting from the model's own
 # estimates (etsim.train.unroll), so it learns to correct the drift it carries in from earlier windows;
 # with the warm-up windows [0, 2), [0, 4) before [0, 6), so no new step starts more than 2 steps of motion
@@ -7,7 +7,7 @@
 # stage 1's) for a fine-tune; batch 4 sequences.
 model: small_stereo
 dataset: out/datasets/small
-init_from: checkpoints/small_stereo_stage1/model.pt
+init_from: out/train/small_stereo/model.pt
 unroll: true
 warmup: true
 unroll_steps: 24
