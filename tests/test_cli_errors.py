@@ -95,10 +95,12 @@ def test_the_parsers_defaults_are_the_libraries_constants():
     from etsim.cli import defaults
     from etsim.envs import evaluation
     from etsim.scene import library
+    from etsim.train import recipe
 
     assert defaults.DEFAULT_SCENE == library.DEFAULT_SCENE
     assert defaults.AGENT_NAMES == agents.AGENT_NAMES
     assert defaults.IMAGE_RATE_HZ == evaluation.IMAGE_RATE_HZ
+    assert defaults.TRAIN_OUT == recipe.DEFAULT_OUT
 
 
 @pytest.mark.parametrize("gym_first", [False, True])
