@@ -10,12 +10,15 @@ again. Finishing the output merges the segments into one file, atomically, and r
 
 from __future__ import annotations
 
+import abc
 import contextlib
 import json
 import os
 import shutil
 from collections.abc import Iterator
 from pathlib import Path
+
+import h5py
 
 from etsim.errors import EtsimError
 from etsim.files import partial_path, write_text_atomic
@@ -104,6 +107,21 @@ class SegmentFolder:
         _fsync(self.target.parent)
         self.remove()
 
+    def open_temp(self, k: int) -> h5py.File:
+        """Segment ``k``'s temporary file, created empty for writing."""
+        return h5py.File(self.temp_path(k), "w")
+
+    def discard_temp(self, f: h5py.File | None, k: int) -> None:
+        """Close and delete segment ``k``'s unfinished temporary file ``f`` (None: nothing open)."""
+        if f is not None:
+            f.close()
+            self.temp_path(k).unlink(missing_ok=True)
+
+    def check_checkpoint(self, k: int, held: int) -> None:
+        """Raise EtsimError unless ``0 <= k <= held``: a rollback target among the checkpoints held."""
+        if not 0 <= k <= held:
+            raise EtsimError(f"{self.target}: no checkpoint {k} to continue from (it holds {held})")
+
     def drop_from(self, k: int) -> None:
         """Delete segment ``k`` and every later one, finished or not (to resume at checkpoint ``k``)."""
         for path in self.folder.glob("*.h5"):
@@ -118,3 +136,38 @@ class SegmentFolder:
             shutil.rmtree(self.folder)
         else:
             self.folder.unlink(missing_ok=True)
+
+
+class SegmentedWriter(abc.ABC):
+    """What the resumable writers share: their checkpoints, and closing without finishing.
+
+    A subclass keeps its :class:`SegmentFolder` in ``_segments``, one entry per checkpoint (the start
+    first) in ``_done``, and drops its unfinished segment in ``_discard_current``.
+    """
+
+    _segments: SegmentFolder
+    _done: list
+    _closed: bool
+
+    @property
+    def checkpoints(self) -> int:
+        """Checkpoints the partial output holds (after a rollback, those it kept)."""
+        return len(self._done) - 1
+
+    @abc.abstractmethod
+    def _discard_current(self) -> None:
+        """Drop the segment being written (what it holds is past the last checkpoint)."""
+
+    def abort(self) -> None:
+        """Close without finishing: the partial output stays for a resume, unless it holds no checkpoint."""
+        if self._closed:
+            return
+        self._discard_current()
+        if not self.checkpoints:
+            self._segments.remove()
+        self._closed = True
+
+    def discard(self) -> None:
+        """Close and delete the partial output: the next writer of the job starts afresh."""
+        self.abort()
+        self._segments.remove()

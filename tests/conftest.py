@@ -16,6 +16,23 @@ from etsim.scene.spec import SceneSpec
 
 setup_process()  # the tests run as the etsim command does: capped kernels, tuned malloc
 
+#: A stereo model config small enough to train in seconds (the training and recipe tests).
+TINY_MODEL = {
+    "mode": "stereo",
+    "d_model": 16,
+    "d_state": 4,
+    "groups": 1,
+    "cnn_channels": [8],
+    "cnn_strides": [2],
+    "cnn_pool": 2,
+    "corr_hidden": 16,
+    "pos_hidden": 16,
+    "fusion_hidden": 32,
+    "head_hidden": 16,
+    "affine_hidden": 8,
+    "patch_size": 15,
+}
+
 
 def look_at(position, target, up=(0.0, 0.0, 1.0)) -> np.ndarray:
     """OpenCV camera rotation (columns: x right, y down, z forward in world) looking at ``target``."""

@@ -322,7 +322,7 @@ def test_rollback_drops_later_checkpoints(tmp_path):
     assert w.checkpoints == 3 and w.resumed_state["s"] == 3
     w.rollback(1)
     assert w.checkpoints == 1 and w.n_events == 1 and w.resumed_state["s"] == 1
-    with pytest.raises(EtsimError, match="no checkpoint 2"):
+    with pytest.raises(EtsimError, match=r"events\.h5: no checkpoint 2 to continue from \(it holds 1\)"):
         w.rollback(2)
     w.append(_one(t=50, x=9), 60)
     w.close(60)

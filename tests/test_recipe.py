@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 import yaml
+from conftest import TINY_MODEL
 
 import etsim.train.recipe as recipe_mod
 from etsim.cli.main import main
@@ -22,27 +23,13 @@ from etsim.train.trainer import train
 
 ROOT = Path(__file__).resolve().parents[1]
 
-TINY_MODEL = {
-    "mode": "mono_depth",
-    "d_model": 16,
-    "d_state": 4,
-    "groups": 1,
-    "cnn_channels": [8],
-    "cnn_strides": [2],
-    "cnn_pool": 2,
-    "corr_hidden": 16,
-    "pos_hidden": 16,
-    "fusion_hidden": 32,
-    "head_hidden": 16,
-    "affine_hidden": 8,
-    "patch_size": 15,
-}
+TINY_MONO_MODEL = {**TINY_MODEL, "mode": "mono_depth"}
 
 
 def _write_recipe(folder, dataset) -> str:
     """Two tiny stages on the ``ci`` dataset: ``stage_a`` from scratch, ``stage_b`` from it."""
     folder.mkdir(parents=True, exist_ok=True)
-    (folder / "tiny.yaml").write_text(yaml.safe_dump(TINY_MODEL))
+    (folder / "tiny.yaml").write_text(yaml.safe_dump(TINY_MONO_MODEL))
     common = {"model": str(folder / "tiny.yaml"), "dataset": str(dataset), "val_scenes": 0, "batch_size": 2}
     common |= {"points": 4, "checkpoint_every": 1, "seed": 3}
     (folder / "stage_a.yaml").write_text(yaml.safe_dump({**common, "epochs": 1, "lr": 1e-3}))

@@ -10,28 +10,13 @@ import sys
 import pytest
 import torch
 import yaml
+from conftest import TINY_MODEL
 
 from etsim.config import validate
 from etsim.errors import EtsimError
 from etsim.train.checkpoint import load_checkpoint, load_model, save_checkpoint
 from etsim.train.config import TrainConfig
 from etsim.train.trainer import train, transposed
-
-TINY_MODEL = {
-    "mode": "stereo",
-    "d_model": 16,
-    "d_state": 4,
-    "groups": 1,
-    "cnn_channels": [8],
-    "cnn_strides": [2],
-    "cnn_pool": 2,
-    "corr_hidden": 16,
-    "pos_hidden": 16,
-    "fusion_hidden": 32,
-    "head_hidden": 16,
-    "affine_hidden": 8,
-    "patch_size": 15,
-}
 
 
 def _config(tmp_path, dataset, **overrides) -> TrainConfig:

@@ -25,7 +25,7 @@ import numpy as np
 from etsim.errors import EtsimError
 from etsim.events.types import EVENT_DTYPE
 from etsim.files import naming_file
-from etsim.segments import SegmentFolder, check_not_partial
+from etsim.segments import SegmentedWriter, SegmentFolder, check_not_partial
 
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
 #: On-disk dtype of each event column.
@@ -126,7 +126,7 @@ def _read_segment(path: Path, before: _Checkpoint, width: int, height: int) -> _
     return _Checkpoint(before.n_events + n, int(t[-1]) if n else before.last_t, t_until, state)
 
 
-class EventFileWriter:
+class EventFileWriter(SegmentedWriter):
     """Streams sorted events into a DSEC-style file at ``path``; ``close()`` writes the file whole.
 
     Memory holds at most about one chunk of events. Each ``checkpoint()`` finishes a segment of the
@@ -178,15 +178,9 @@ class EventFileWriter:
                 break
         self.rollback(self.checkpoints)
 
-    @property
-    def checkpoints(self) -> int:
-        """Checkpoints the partial output holds (after a rollback, those it kept)."""
-        return len(self._done) - 1
-
     def rollback(self, k: int) -> None:
         """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and event."""
-        if not 0 <= k <= self.checkpoints:
-            raise EtsimError(f"events file {self.path}: no checkpoint {k} (it holds {self.checkpoints})")
+        self._segments.check_checkpoint(k, self.checkpoints)
         self._discard_current()
         self._segments.drop_from(k)
         del self._done[k + 1 :]
@@ -195,9 +189,7 @@ class EventFileWriter:
 
     def _discard_current(self) -> None:
         """Drop the segment being written (its events are past the last checkpoint)."""
-        if self._current is not None:
-            self._current.close()
-            self._segments.temp_path(self.checkpoints).unlink(missing_ok=True)
+        self._segments.discard_temp(self._current, self.checkpoints)
         self._current, self._events = None, None
 
     @property
@@ -215,7 +207,7 @@ class EventFileWriter:
         if self._closed:
             raise EtsimError(f"events file writer for {self.path} is already closed")
         if self._events is None:
-            self._current = h5py.File(self._segments.temp_path(self.checkpoints), "w")
+            self._current = self._segments.open_temp(self.checkpoints)
             self._events = _ChunkedColumns(_column_datasets(self._current, self._chunk), self._chunk)
         return self._events
 
@@ -334,23 +326,6 @@ class EventFileWriter:
             f.attrs["duration_us"] = duration_us
         self._closed = True
         return self.path
-
-    def discard(self) -> None:
-        """Close and delete the partial output: the next writer of the job starts afresh."""
-        self.abort()
-        self._segments.remove()
-
-    def abort(self) -> None:
-        """Close without finishing; the partial output stays for a later writer of the same job to resume.
-
-        A partial output without a checkpoint holds nothing to resume from and is deleted.
-        """
-        if self._closed:
-            return
-        self._discard_current()
-        if not self.checkpoints:
-            self._segments.remove()
-        self._closed = True
 
     def __enter__(self) -> EventFileWriter:
         return self

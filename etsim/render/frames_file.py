@@ -24,7 +24,7 @@ from etsim.files import naming_file
 from etsim.render.frame import Frame
 from etsim.render.stream import FrameStream, tick_times
 from etsim.scene.build import BuiltScene
-from etsim.segments import SegmentFolder, check_not_partial
+from etsim.segments import SegmentedWriter, SegmentFolder, check_not_partial
 
 _STATE_SPEC = mujoco.mjtState.mjSTATE_INTEGRATION
 _COMPRESSION = hdf5plugin.Blosc(cname="lz4", clevel=5, shuffle=hdf5plugin.Blosc.SHUFFLE)
@@ -57,7 +57,7 @@ IMAGE_FIELDS = {
 }
 
 
-class FramesWriter:
+class FramesWriter(SegmentedWriter):
     """Appends rendered frames to a ``frames.h5``-layout file; ``close()`` writes the file whole.
 
     ``fields`` picks the image datasets stored per view. Each :meth:`checkpoint` finishes a segment of
@@ -101,11 +101,6 @@ class FramesWriter:
             return self._done[-1][0] + n, np.asarray(f.attrs["resume_state"])
 
     @property
-    def checkpoints(self) -> int:
-        """Checkpoints the partial output holds (after a rollback, those it kept)."""
-        return len(self._done) - 1
-
-    @property
     def resume_state(self) -> np.ndarray | None:
         """The state saved with the checkpoint this writer continues from; None when it starts afresh."""
         return self._done[-1][1]
@@ -117,17 +112,14 @@ class FramesWriter:
 
     def rollback(self, k: int) -> None:
         """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and frame."""
-        if not 0 <= k <= self.checkpoints:
-            raise EtsimError(f"frames file {self.path}: no checkpoint {k} (it holds {self.checkpoints})")
+        self._segments.check_checkpoint(k, self.checkpoints)
         self._discard_current()
         self._segments.drop_from(k)
         del self._done[k + 1 :]
 
     def _discard_current(self) -> None:
         """Drop the segment being written (its frames are past the last checkpoint)."""
-        if self._current is not None:
-            self._current.close()
-            self._segments.temp_path(self.checkpoints).unlink(missing_ok=True)
+        self._segments.discard_temp(self._current, self.checkpoints)
         self._current = None
 
     def _segment(self) -> h5py.File:
@@ -135,7 +127,7 @@ class FramesWriter:
         if self._closed:
             raise EtsimError(f"frames writer for {self.path} is already closed")
         if self._current is None:
-            self._current = h5py.File(self._segments.temp_path(self.checkpoints), "w")
+            self._current = self._segments.open_temp(self.checkpoints)
             _create_datasets(self._current, self._scene, self._fields)
         return self._current
 
@@ -181,20 +173,6 @@ class FramesWriter:
                         _append_copy(g_out, g_in, self._fields)
         self._closed = True
         return self.path
-
-    def abort(self) -> None:
-        """Close without finishing: the partial output stays for a resume, unless it holds no checkpoint."""
-        if self._closed:
-            return
-        self._discard_current()
-        if not self.checkpoints:
-            self._segments.remove()
-        self._closed = True
-
-    def discard(self) -> None:
-        """Close and delete the partial output: the next writer of the job starts afresh."""
-        self.abort()
-        self._segments.remove()
 
 
 def _create_datasets(f: h5py.File, scene: BuiltScene, fields: tuple[str, ...]) -> None:
