@@ -117,11 +117,6 @@ class SegmentFolder:
             f.close()
             self.temp_path(k).unlink(missing_ok=True)
 
-    def check_checkpoint(self, k: int, held: int) -> None:
-        """Raise EtsimError unless ``0 <= k <= held``: a rollback target among the checkpoints held."""
-        if not 0 <= k <= held:
-            raise EtsimError(f"{self.target}: no checkpoint {k} to continue from (it holds {held})")
-
     def drop_from(self, k: int) -> None:
         """Delete segment ``k`` and every later one, finished or not (to resume at checkpoint ``k``)."""
         for path in self.folder.glob("*.h5"):
@@ -139,14 +134,16 @@ class SegmentFolder:
 
 
 class SegmentedWriter(abc.ABC):
-    """What the resumable writers share: their checkpoints, and closing without finishing.
+    """What the resumable writers share: reading their checkpoints back, rolling back, closing unfinished.
 
     A subclass keeps its :class:`SegmentFolder` in ``_segments``, one entry per checkpoint (the start
-    first) in ``_done``, and drops its unfinished segment in ``_discard_current``.
+    first) in ``_done``, the open temporary file of the segment being written in ``_current``, and reads
+    a finished segment back in ``_read_segment``.
     """
 
     _segments: SegmentFolder
     _done: list
+    _current: h5py.File | None
     _closed: bool
 
     @property
@@ -155,8 +152,42 @@ class SegmentedWriter(abc.ABC):
         return len(self._done) - 1
 
     @abc.abstractmethod
+    def _read_segment(self, k: int) -> object:
+        """Finished segment ``k``'s entry for ``_done``, checked against the layout (ValueError if off)."""
+
+    def _resume(self) -> None:
+        """Keep the finished segments that read back whole, up to the first that does not; drop the rest."""
+        for k in range(self._segments.count()):
+            try:
+                self._done.append(self._read_segment(k))
+            except (OSError, KeyError, ValueError):  # unreadable or inconsistent: redo from the one before
+                break
+        self.rollback(self.checkpoints)
+
+    def rollback(self, k: int) -> None:
+        """Continue from checkpoint ``k`` (0: the start), dropping every later one and what it holds."""
+        if not 0 <= k <= self.checkpoints:
+            raise EtsimError(
+                f"{self._segments.target}: no checkpoint {k} to continue from (it holds {self.checkpoints})"
+            )
+        self._discard_current()
+        self._segments.drop_from(k)
+        del self._done[k + 1 :]
+
     def _discard_current(self) -> None:
         """Drop the segment being written (what it holds is past the last checkpoint)."""
+        self._segments.discard_temp(self._current, self.checkpoints)
+        self._current = None
+
+    def _merge_sources(self) -> list[Path]:
+        """The finished segments and the one being written (closed now), in order: what the output merges."""
+        if self._current is not None:
+            self._current.close()
+            self._current = None
+        return [
+            *(self._segments.path(k) for k in range(self.checkpoints)),
+            self._segments.temp_path(self.checkpoints),
+        ]
 
     def abort(self) -> None:
         """Close without finishing: the partial output stays for a resume, unless it holds no checkpoint."""

@@ -112,7 +112,7 @@ def room_objects() -> list[dict]:
 
 @pytest.fixture(scope="session")
 def ci_dataset(tmp_path_factory):
-    """The ``ci`` dataset config generated once per test session (two small stereo scenes)."""
+    """The ``ci`` dataset config generated once per pytest run (two small stereo scenes)."""
     from etsim.data.config import load_dataset_config
     from etsim.data.generate import generate_dataset
 

@@ -107,7 +107,7 @@ class _Checkpoint:
     state: dict[str, np.ndarray]
 
 
-def _read_segment(path: Path, before: _Checkpoint, width: int, height: int) -> _Checkpoint:
+def _segment_checkpoint(path: Path, before: _Checkpoint, width: int, height: int) -> _Checkpoint:
     """Read finished segment ``path``, checked against the layout and the checkpoint before (ValueError)."""
     with h5py.File(path, "r") as f:
         n = int(f.attrs["n_events"])
@@ -169,28 +169,19 @@ class EventFileWriter(SegmentedWriter):
         self._events: _ChunkedColumns | None = None
         self._closed = False
         self._done = [_Checkpoint(0, 0, 0, {})]
-        for k in range(self._segments.count()):
-            try:
-                self._done.append(
-                    _read_segment(self._segments.path(k), self._done[-1], self.width, self.height)
-                )
-            except (OSError, KeyError, ValueError):  # unreadable or inconsistent: redo from the one before
-                break
-        self.rollback(self.checkpoints)
+        self._resume()
+
+    def _read_segment(self, k: int) -> _Checkpoint:
+        return _segment_checkpoint(self._segments.path(k), self._done[-1], self.width, self.height)
 
     def rollback(self, k: int) -> None:
         """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and event."""
-        self._segments.check_checkpoint(k, self.checkpoints)
-        self._discard_current()
-        self._segments.drop_from(k)
-        del self._done[k + 1 :]
-        self._n_before = self._done[-1].n_events
+        super().rollback(k)
         self._last_t, self._t_until = self._done[-1].last_t, self._done[-1].t_until
 
     def _discard_current(self) -> None:
-        """Drop the segment being written (its events are past the last checkpoint)."""
-        self._segments.discard_temp(self._current, self.checkpoints)
-        self._current, self._events = None, None
+        super()._discard_current()
+        self._events = None
 
     @property
     def resumed_state(self) -> dict[str, np.ndarray] | None:
@@ -200,7 +191,7 @@ class EventFileWriter(SegmentedWriter):
     @property
     def n_events(self) -> int:
         """Events appended so far (on disk or buffered)."""
-        return self._n_before + (self._events.n if self._events is not None else 0)
+        return self._done[-1].n_events + (self._events.n if self._events is not None else 0)
 
     def _segment(self) -> _ChunkedColumns:
         """The columns of the segment being written, opened on first use."""
@@ -278,7 +269,7 @@ class EventFileWriter(SegmentedWriter):
                 self.n_events, self._last_t, self._t_until, {k: np.asarray(v) for k, v in state.items()}
             )
         )
-        self._current, self._events, self._n_before = None, None, self._done[-1].n_events
+        self._current, self._events = None, None
 
     def close(self, duration_us: int) -> Path:
         """Merge the segments into ``path``, ``ms_to_idx`` up to ``ceil(duration_us / 1000)``, atomically."""
@@ -290,10 +281,7 @@ class EventFileWriter(SegmentedWriter):
                 f"is before the last event (t={self._last_t})"
             )
         columns.flush()
-        self._current.close()
-        self._current = None
-        sources = [self._segments.path(k) for k in range(self.checkpoints)]
-        sources.append(self._segments.temp_path(self.checkpoints))
+        sources = self._merge_sources()
         with self._segments.merged() as tmp, h5py.File(tmp, "w") as f:
             events = _ChunkedColumns(
                 _column_datasets(f.create_group("events"), self._chunk, **_COMPRESSION), self._chunk

@@ -75,12 +75,7 @@ class FramesWriter(SegmentedWriter):
         self._current: h5py.File | None = None
         self._closed = False
         self._done: list[tuple[int, np.ndarray | None]] = [(0, None)]  # (frames so far, state) per checkpoint
-        for k in range(self._segments.count()):
-            try:
-                self._done.append(self._read_segment(k))
-            except (OSError, KeyError, ValueError):  # unreadable or inconsistent: redo from the one before
-                break
-        self.rollback(len(self._done) - 1)
+        self._resume()
 
     def _read_segment(self, k: int) -> tuple[int, np.ndarray]:
         """Finished segment ``k``'s frame count and state, checked against the layout (ValueError if off)."""
@@ -109,18 +104,6 @@ class FramesWriter(SegmentedWriter):
     def n_frames(self) -> int:
         """Frames written so far."""
         return self._done[-1][0] + (self._current["t"].shape[0] if self._current is not None else 0)
-
-    def rollback(self, k: int) -> None:
-        """Continue from checkpoint ``k`` (0: the start), dropping every later checkpoint and frame."""
-        self._segments.check_checkpoint(k, self.checkpoints)
-        self._discard_current()
-        self._segments.drop_from(k)
-        del self._done[k + 1 :]
-
-    def _discard_current(self) -> None:
-        """Drop the segment being written (its frames are past the last checkpoint)."""
-        self._segments.discard_temp(self._current, self.checkpoints)
-        self._current = None
 
     def _segment(self) -> h5py.File:
         """The segment being written, opened on first use."""
@@ -157,11 +140,8 @@ class FramesWriter(SegmentedWriter):
 
     def close(self) -> Path:
         """Merge the segments into the output path, atomically, and remove the partial output."""
-        f = self._segment()
-        f.close()
-        self._current = None
-        sources = [self._segments.path(k) for k in range(self.checkpoints)]
-        sources.append(self._segments.temp_path(self.checkpoints))
+        self._segment()  # an empty last segment when the last checkpoint ended the frames
+        sources = self._merge_sources()
         with self._segments.merged() as tmp, h5py.File(tmp, "w") as out:
             _create_datasets(out, self._scene, self._fields)
             out.attrs.update(width=self._scene.width, height=self._scene.height, job=self._job, **self._attrs)
